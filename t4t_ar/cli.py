@@ -1,0 +1,160 @@
+"""The `t4t-ar` command: argument parsing, output and exit codes; the work lives in the package."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+USER_ERROR = 2
+
+
+class UserError(Exception):
+    """A mistake the user can fix; printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad command line in one line."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(USER_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--variant", default="tiny", help="tiny, small or medium (default: tiny)")
+    parser.add_argument(
+        "--heads", default="dual", help="dual, single, transparent, general or a comma list (default: dual)"
+    )
+    parser.add_argument("--size", type=int, default=512, help="input side in pixels, a multiple of 32 (default: 512)")
+    parser.add_argument("--embed-dim", type=int, default=64, help="TPM embedding width (default: 64)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The whole command line of t4t-ar."""
+    parser = _Parser(prog="t4t-ar", description="Transparent-object overlays for low vision, on Trans4Trans.")
+    commands = parser.add_subparsers(dest="command", parser_class=_Parser)
+
+    model = commands.add_parser("model", help="inspect and export the Trans4Trans model")
+    model_commands = model.add_subparsers(dest="model_command", parser_class=_Parser, required=True)
+    info = model_commands.add_parser("info", help="parameters and GFLOPs (the paper's accounting and the full count)")
+    _add_model_arguments(info)
+    info.add_argument("--json", action="store_true", help="print JSON")
+    export = model_commands.add_parser("export", help="write the model as ONNX, one output per head")
+    _add_model_arguments(export)
+    export.add_argument("--weights", help="checkpoint to load first (official, ImageNet PVT or t4t-ar)")
+    export.add_argument("-o", "--output", required=True, help="the .onnx file to write")
+
+    bench = commands.add_parser("bench", help="time the model on this machine's backends")
+    _add_model_arguments(bench)
+    bench.add_argument("--backend", default="all", help="torch, onnxruntime or all (default: all)")
+    bench.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="threads (default: all cores)")
+    bench.add_argument("--runs", type=int, default=10, help="timed runs (default: 10)")
+    bench.add_argument("--warmup", type=int, default=3, help="untimed warm-up runs (default: 3)")
+    bench.add_argument("--json", action="store_true", help="print JSON")
+    return parser
+
+
+def _build(args: argparse.Namespace):
+    from t4t_ar.model import build_model
+
+    model = build_model(args.variant, args.heads, args.embed_dim)
+    if args.size <= 0 or args.size % 32:
+        raise UserError(f"--size {args.size} is not a positive multiple of 32")
+    return model
+
+
+def cmd_model_info(args: argparse.Namespace) -> None:
+    from t4t_ar.model.complexity import measure_complexity
+
+    model = _build(args)
+    figures = measure_complexity(model, args.size).as_dict()
+    if args.json:
+        print(json.dumps({"variant": model.variant, "heads": list(model.head_names), **figures}, indent=2))
+        return
+    print(f"Trans4Trans-{model.variant} with heads {', '.join(model.head_names)} at {args.size}x{args.size}")
+    print(f"  paper's accounting: {figures['params_m']:.2f} M parameters, {figures['gflops']:.2f} GFLOPs")
+    print("    (Linear and Conv2d multiply-accumulates; parameters without positional embeddings)")
+    print(f"  full count:         {figures['params_m_full']:.2f} M parameters, {figures['gflops_full']:.2f} GFLOPs")
+    print("    (torch's FlopCounterMode: 2 per multiply-accumulate, attention products included)")
+
+
+def cmd_model_export(args: argparse.Namespace) -> None:
+    from t4t_ar.model import load_checkpoint
+    from t4t_ar.model.onnx import export_onnx
+
+    model = _build(args)
+    if args.weights:
+        load_checkpoint(model, args.weights)
+    print(f"exporting Trans4Trans-{model.variant} ({', '.join(model.head_names)}) at {args.size}...", file=sys.stderr)
+    path = export_onnx(model, args.output, args.size)
+    print(f"wrote {path} (input 'image' 1x3x{args.size}x{args.size}; outputs {', '.join(model.head_names)})")
+
+
+def cmd_bench(args: argparse.Namespace) -> None:
+    from t4t_ar.bench import resolve_backends, run_benchmark
+
+    backends = resolve_backends(args.backend)
+    if args.threads < 1:
+        raise UserError(f"--threads {args.threads} must be at least 1")
+    model = _build(args)
+    report = run_benchmark(model, args.size, backends, args.threads, args.warmup, args.runs, progress=not args.json)
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return
+    print(f"Trans4Trans-{model.variant} ({', '.join(model.head_names)}) at {args.size}x{args.size}, "
+          f"{args.threads} threads, {report['gflops_full']:.1f} GFLOP a frame (full count)")
+    floor = report["floor_ms"]
+    for backend in backends:
+        row = report[backend]
+        print(
+            f"  {backend:>12}: median {row['median_ms']:7.1f} ms (min {row['min_ms']:.1f}, max {row['max_ms']:.1f}), "
+            f"{row['fps']:5.2f} fps, {row['gflops_per_s']:6.1f} GFLOP/s, peak {row['peak_rss_mb']:.0f} MiB, "
+            f"{row['median_ms'] / floor:.2f}x the floor"
+        )
+    print(f"  matmul peak {report['matmul_peak_gflops_per_s']:.1f} GFLOP/s; floor {floor:.1f} ms a frame")
+    if set(BACKEND_PAIR) <= set(backends):
+        ratio = report["onnxruntime"]["median_ms"] / report["torch"]["median_ms"]
+        print(f"  onnxruntime / torch time: {ratio:.2f}")
+
+
+BACKEND_PAIR = ("torch", "onnxruntime")
+
+
+def cmd_default(_args: argparse.Namespace) -> None:
+    """The main job on its embedded default: for now, the default model's figures."""
+    args = build_parser().parse_args(["model", "info"])
+    cmd_model_info(args)
+
+
+COMMANDS = {
+    ("model", "info"): cmd_model_info,
+    ("model", "export"): cmd_model_export,
+    ("bench", None): cmd_bench,
+    (None, None): cmd_default,
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run t4t-ar; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    command = COMMANDS[(args.command, getattr(args, "model_command", None))]
+    try:
+        command(args)
+    except (UserError, ValueError) as error:
+        print(f"t4t-ar: error: {error}", file=sys.stderr)
+        return USER_ERROR
+    except OSError as error:
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"t4t-ar: error: {where}{error.strerror or error}", file=sys.stderr)
+        return USER_ERROR
+    except KeyboardInterrupt:
+        print("t4t-ar: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""Trans4Trans: a PVT encoder shared by one or two TPM decoders, and `build_model`."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.model.pvt import DEPTHS, PVT
+from t4t_ar.model.tpm import TPMDecoder
+
+VARIANTS: tuple[str, ...] = tuple(DEPTHS)
+HEAD_PRESETS: dict[str, tuple[str, ...]] = {
+    "dual": ("transparent", "general"),
+    "single": ("transparent",),
+    "transparent": ("transparent",),
+    "general": ("general",),
+}
+"""Names accepted for `--heads`: the paper's dual and single-head models, or one head by name."""
+
+INPUT_MULTIPLE = 32
+
+
+class Trans4Trans(nn.Module):
+    """Segmentation model: forward(x) returns {head: logits (B, C, H, W)} at the input size."""
+
+    def __init__(self, variant: str, heads: Sequence[str], embed_dim: int = 64) -> None:
+        super().__init__()
+        self.variant = variant
+        self.head_names = tuple(heads)
+        self.embed_dim = embed_dim
+        self.encoder = PVT(variant)
+        self.heads = nn.ModuleDict(
+            {name: TPMDecoder(len(HEAD_CLASSES[name]), embed_dim) for name in self.head_names}
+        )
+
+    def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        height, width = x.shape[-2:]
+        if height % INPUT_MULTIPLE or width % INPUT_MULTIPLE:
+            raise ValueError(
+                f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} on both sides"
+            )
+        features = self.encoder(x)
+        return {
+            name: F.interpolate(head(features), size=(height, width), mode="bilinear", align_corners=True)
+            for name, head in self.heads.items()
+        }
+
+
+def resolve_heads(heads: str | Sequence[str]) -> tuple[str, ...]:
+    """Turn `dual`, `single`, a head name, a comma list or a sequence of names into head names."""
+    if isinstance(heads, str):
+        names = HEAD_PRESETS.get(heads) or tuple(part.strip() for part in heads.split(","))
+    else:
+        names = tuple(heads)
+    unknown = [name for name in names if name not in HEAD_CLASSES]
+    if unknown or not names or len(set(names)) != len(names):
+        raise ValueError(
+            f"unknown heads {heads!r}; valid: {', '.join(HEAD_PRESETS)} or a comma list of "
+            f"{', '.join(HEAD_CLASSES)}"
+        )
+    return names
+
+
+def build_model(
+    variant: str, heads: str | Sequence[str] = ("transparent", "general"), embed_dim: int = 64
+) -> Trans4Trans:
+    """Build a Trans4Trans model of variant tiny, small or medium with the named heads."""
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}; valid: {', '.join(VARIANTS)}")
+    if embed_dim <= 0 or embed_dim % 2:
+        raise ValueError(f"embed_dim must be a positive even number, got {embed_dim}")
+    return Trans4Trans(variant, resolve_heads(heads), embed_dim)
