@@ -59,10 +59,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _build(args: argparse.Namespace):
     from t4t_ar.model import build_model
+    from t4t_ar.model.trans4trans import INPUT_MULTIPLE, MIN_INPUT_SIDE
 
     model = build_model(args.variant, args.heads, args.embed_dim)
-    if args.size <= 0 or args.size % 32:
-        raise UserError(f"--size {args.size} is not a positive multiple of 32")
+    if args.size < MIN_INPUT_SIDE or args.size % INPUT_MULTIPLE:
+        raise UserError(f"--size {args.size} is not a multiple of {INPUT_MULTIPLE} of at least {MIN_INPUT_SIDE}")
     return model
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pickle
 import re
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,9 @@ PROJECT_FORMAT_VERSION = 1
 OFFICIAL_DUAL_PREFIXES = {"fpt_head_1.": "transparent", "fpt_head_2.": "general"}
 IMAGENET_CLASSIFIER_KEYS = ("head.", "norm.", "cls_token")
 SHOWN_KEYS = 5
+CODE_OPCODES = {op[0] for op in (pickle.GLOBAL, pickle.STACK_GLOBAL, pickle.REDUCE, pickle.INST, pickle.OBJ,
+                                 pickle.NEWOBJ, pickle.NEWOBJ_EX, pickle.BUILD)}
+"""Pickle opcodes that import or call: a file stopped at one of them carries code."""
 
 
 class CheckpointError(ValueError):
@@ -30,16 +34,32 @@ def read_checkpoint(path: str | Path) -> Any:
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
     try:
-        return torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch warns about old pickle protocols before refusing them
+            return torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as error:
+        if not _refused_as_code(str(error)):
+            raise CheckpointError(f"{path}: not a readable PyTorch checkpoint ({_first_line(error)})") from None
         found = re.search(r"GLOBAL ([\w.]+)", str(error))
         culprit = f" ({found.group(1)})" if found else ""
         raise CheckpointError(
-            f"{path}: refused, it holds code{culprit} that would run when unpickled; "
+            f"{path}: refused, it holds code{culprit} or objects that would run when unpickled; "
             f"only tensors and plain containers are loaded"
         ) from None
     except (RuntimeError, EOFError, OSError) as error:
-        raise CheckpointError(f"{path}: not a readable PyTorch checkpoint ({error})") from None
+        raise CheckpointError(f"{path}: not a readable PyTorch checkpoint ({_first_line(error)})") from None
+
+
+def _refused_as_code(message: str) -> bool:
+    """Whether torch's safe unpickler stopped at an import or a call rather than at garbage."""
+    if "GLOBAL" in message:
+        return True
+    operand = re.search(r"Unsupported operand (\d+)", message)
+    return operand is not None and int(operand.group(1)) in CODE_OPCODES
+
+
+def _first_line(error: Exception) -> str:
+    return (str(error).strip().splitlines() or [type(error).__name__])[0]
 
 
 def _strip_module_prefix(state: Mapping[str, Any]) -> dict[str, Any]:

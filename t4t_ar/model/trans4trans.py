@@ -22,6 +22,7 @@ HEAD_PRESETS: dict[str, tuple[str, ...]] = {
 """Names accepted for `--heads`: the paper's dual and single-head models, or one head by name."""
 
 INPUT_MULTIPLE = 32
+MIN_INPUT_SIDE = 64  # the stage-3 TPM reduces its 1/16 map by 4 more: 64 px is the least that leaves a token
 
 
 class Trans4Trans(nn.Module):
@@ -39,9 +40,10 @@ class Trans4Trans(nn.Module):
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         height, width = x.shape[-2:]
-        if height % INPUT_MULTIPLE or width % INPUT_MULTIPLE:
+        if height % INPUT_MULTIPLE or width % INPUT_MULTIPLE or min(height, width) < MIN_INPUT_SIDE:
             raise ValueError(
-                f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} on both sides"
+                f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} of at least "
+                f"{MIN_INPUT_SIDE} on both sides"
             )
         features = self.encoder(x)
         return {

@@ -1,0 +1,31 @@
+"""Shared fixtures: small generated inputs and official-layout checkpoints."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from official_reference import official_layout, random_state  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def official_tiny_dual_state() -> dict[str, torch.Tensor]:
+    """Random weights in the official dual-head layout."""
+    return random_state(official_layout("tiny_dual"), seed=1)
+
+
+@pytest.fixture(scope="session")
+def official_tiny_single_state() -> dict[str, torch.Tensor]:
+    """Random weights in the official single-head (Trans10K-v2) layout."""
+    return random_state(official_layout("tiny_single"), seed=2)
+
+
+@pytest.fixture
+def image() -> torch.Tensor:
+    """A normalised 1x3x96x128 input (sides multiples of 32, not square)."""
+    return torch.randn(1, 3, 96, 128, generator=torch.Generator().manual_seed(3))
