@@ -114,7 +114,7 @@ def _runner(backend: str, model: Trans4Trans | Path, threads: int) -> Callable[[
     return OnnxSegmenter(model, threads)
 
 
-def _timed_runs(
+def timed_runs(
     backend: str, model: Trans4Trans | Path, size: int, threads: int, warmup: int, runs: int, progress: bool
 ) -> tuple[tuple[float, ...], float]:
     """In the current process: warm up, time `runs` frames; returns (seconds, peak MiB)."""
@@ -128,7 +128,8 @@ def _timed_runs(
     return seconds, peak_rss_mb()
 
 
-def _in_fresh_process(function: Callable, *args: object) -> object:
+def in_fresh_process(function: Callable, *args: object) -> object:
+    """Call `function(*args)` in a new interpreter and return its result."""
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
         return pool.submit(function, *args).result()
@@ -165,9 +166,9 @@ def run_benchmark(
                 from t4t_ar.model.onnx import export_onnx
 
                 subject = export_onnx(model, Path(tmp) / "model.onnx", size)
-            seconds, peak = _in_fresh_process(_timed_runs, backend, subject, size, threads, warmup, runs, progress)
+            seconds, peak = in_fresh_process(timed_runs, backend, subject, size, threads, warmup, runs, progress)
             report[backend] = BackendTiming(backend, seconds, peak, gflops).as_dict()
-    peak_gflops = _in_fresh_process(matmul_peak_gflops, threads)
+    peak_gflops = in_fresh_process(matmul_peak_gflops, threads)
     report["matmul_peak_gflops_per_s"] = peak_gflops
     report["floor_ms"] = 1000 * gflops / peak_gflops
     return report
