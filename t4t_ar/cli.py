@@ -98,8 +98,9 @@ def cmd_bench(args: argparse.Namespace) -> None:
     from t4t_ar.bench import resolve_backends, run_benchmark
 
     backends = resolve_backends(args.backend)
-    if args.threads < 1:
-        raise UserError(f"--threads {args.threads} must be at least 1")
+    for flag, value, least in (("--threads", args.threads, 1), ("--runs", args.runs, 1), ("--warmup", args.warmup, 0)):
+        if value < least:
+            raise UserError(f"{flag} {value} must be at least {least}")
     model = _build(args)
     report = run_benchmark(model, args.size, backends, args.threads, args.warmup, args.runs, progress=not args.json)
     if args.json:

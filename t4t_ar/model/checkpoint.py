@@ -31,6 +31,8 @@ class CheckpointError(ValueError):
 def read_checkpoint(path: str | Path) -> Any:
     """Unpickle a checkpoint with `weights_only=True`, refusing anything that would run code."""
     path = Path(path)
+    if path.is_dir():
+        raise CheckpointError(f"{path}: is a folder, not a checkpoint file")
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint file")
     try:
@@ -39,7 +41,9 @@ def read_checkpoint(path: str | Path) -> Any:
             return torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as error:
         if not _refused_as_code(str(error)):
-            raise CheckpointError(f"{path}: not a readable PyTorch checkpoint ({_first_line(error)})") from None
+            operand = re.search(r"Unsupported operand \d+", str(error))
+            reason = operand.group(0) if operand else _first_line(error)
+            raise CheckpointError(f"{path}: not a readable PyTorch checkpoint ({reason})") from None
         found = re.search(r"GLOBAL ([\w.]+)", str(error))
         culprit = f" ({found.group(1)})" if found else ""
         raise CheckpointError(
@@ -93,7 +97,7 @@ def _check_and_load(model: torch.nn.Module, state: Mapping[str, Any], path: Path
     missing = [key for key in expected if key not in state]
     unexpected = [key for key in state if key not in expected]
     wrong = [
-        f"{key} (checkpoint {tuple(state[key].shape)}, model {tuple(expected[key].shape)})"
+        f"{key} (checkpoint {_shape_of(state[key])}, model {tuple(expected[key].shape)})"
         for key in expected
         if key in state and (not isinstance(state[key], torch.Tensor) or state[key].shape != expected[key].shape)
     ]
@@ -105,6 +109,10 @@ def _check_and_load(model: torch.nn.Module, state: Mapping[str, Any], path: Path
     if problems:
         raise CheckpointError(f"{path}: does not fit the {what} ({'; '.join(problems)})")
     model.load_state_dict(state, strict=True)
+
+
+def _shape_of(value: Any) -> str:
+    return str(tuple(value.shape)) if isinstance(value, torch.Tensor) else f"a {type(value).__name__}"
 
 
 def _describe(model: Trans4Trans) -> str:
