@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 USER_ERROR = 2
+BACKEND_PAIR = ("torch", "onnxruntime")  # bench compares their times when both ran
 
 
 class UserError(Exception):
@@ -120,9 +121,6 @@ def cmd_bench(args: argparse.Namespace) -> None:
     if set(BACKEND_PAIR) <= set(backends):
         ratio = report["onnxruntime"]["median_ms"] / report["torch"]["median_ms"]
         print(f"  onnxruntime / torch time: {ratio:.2f}")
-
-
-BACKEND_PAIR = ("torch", "onnxruntime")
 
 
 def cmd_default(_args: argparse.Namespace) -> None:
