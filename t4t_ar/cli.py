@@ -60,11 +60,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _build(args: argparse.Namespace):
     from t4t_ar.model import build_model
-    from t4t_ar.model.trans4trans import INPUT_MULTIPLE, MIN_INPUT_SIDE
+    from t4t_ar.model.trans4trans import check_input_size
 
     model = build_model(args.variant, args.heads, args.embed_dim)
-    if args.size < MIN_INPUT_SIDE or args.size % INPUT_MULTIPLE:
-        raise UserError(f"--size {args.size} is not a multiple of {INPUT_MULTIPLE} of at least {MIN_INPUT_SIDE}")
+    try:
+        check_input_size(args.size, args.size)
+    except ValueError as error:
+        raise UserError(f"--size {args.size}: {error}") from None
     return model
 
 

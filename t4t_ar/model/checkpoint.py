@@ -40,11 +40,12 @@ def read_checkpoint(path: str | Path) -> Any:
             warnings.simplefilter("ignore")  # torch warns about old pickle protocols before refusing them
             return torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as error:
-        if not _refused_as_code(str(error)):
-            operand = re.search(r"Unsupported operand \d+", str(error))
+        message = str(error)
+        operand = re.search(r"Unsupported operand (\d+)", message)
+        if "GLOBAL" not in message and (operand is None or int(operand.group(1)) not in CODE_OPCODES):
             reason = operand.group(0) if operand else _first_line(error)
             raise CheckpointError(f"{path}: not a readable PyTorch checkpoint ({reason})") from None
-        found = re.search(r"GLOBAL ([\w.]+)", str(error))
+        found = re.search(r"GLOBAL ([\w.]+)", message)
         culprit = f" ({found.group(1)})" if found else ""
         raise CheckpointError(
             f"{path}: refused, it holds code{culprit} or objects that would run when unpickled; "
@@ -52,14 +53,6 @@ def read_checkpoint(path: str | Path) -> Any:
         ) from None
     except (RuntimeError, EOFError, OSError) as error:
         raise CheckpointError(f"{path}: not a readable PyTorch checkpoint ({_first_line(error)})") from None
-
-
-def _refused_as_code(message: str) -> bool:
-    """Whether torch's safe unpickler stopped at an import or a call rather than at garbage."""
-    if "GLOBAL" in message:
-        return True
-    operand = re.search(r"Unsupported operand (\d+)", message)
-    return operand is not None and int(operand.group(1)) in CODE_OPCODES
 
 
 def _first_line(error: Exception) -> str:

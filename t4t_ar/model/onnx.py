@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from t4t_ar.classes import HEAD_CLASSES
-from t4t_ar.model.trans4trans import Trans4Trans
+from t4t_ar.model.trans4trans import Trans4Trans, check_input_size
 
 INPUT_NAME = "image"
 OPSET = 20  # the first opset with a Gelu operator, which onnxruntime runs as one kernel
@@ -45,7 +45,7 @@ def export_onnx(model: Trans4Trans, path: str | Path, size: int = 512) -> Path:
     path = Path(path)
     model = model.eval()
     sample = torch.zeros(1, 3, size, size)
-    model(sample)  # raises the model's own error for a bad size before the exporter does
+    check_input_size(size, size)  # the model's own error, before the exporter's
     path.parent.mkdir(parents=True, exist_ok=True)
     with _quiet_exporter():
         program = torch.onnx.export(

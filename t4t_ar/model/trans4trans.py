@@ -25,6 +25,15 @@ INPUT_MULTIPLE = 32
 MIN_INPUT_SIDE = 64  # the stage-3 TPM reduces its 1/16 map by 4 more: 64 px is the least that leaves a token
 
 
+def check_input_size(height: int, width: int) -> None:
+    """Raise ValueError unless both sides are multiples of 32 and at least 64."""
+    if height % INPUT_MULTIPLE or width % INPUT_MULTIPLE or min(height, width) < MIN_INPUT_SIDE:
+        raise ValueError(
+            f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} of at least "
+            f"{MIN_INPUT_SIDE} on both sides"
+        )
+
+
 class Trans4Trans(nn.Module):
     """Segmentation model: forward(x) returns {head: logits (B, C, H, W)} at the input size."""
 
@@ -40,11 +49,7 @@ class Trans4Trans(nn.Module):
 
     def forward(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
         height, width = x.shape[-2:]
-        if height % INPUT_MULTIPLE or width % INPUT_MULTIPLE or min(height, width) < MIN_INPUT_SIDE:
-            raise ValueError(
-                f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} of at least "
-                f"{MIN_INPUT_SIDE} on both sides"
-            )
+        check_input_size(height, width)
         features = self.encoder(x)
         return {
             name: F.interpolate(head(features), size=(height, width), mode="bilinear", align_corners=True)
