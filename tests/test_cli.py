@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import pickle
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,21 +14,7 @@ from t4t_ar.bench import sample_image
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.onnx import OnnxSegmenter
 
-SCRIPT = Path(sys.executable).with_name("t4t-ar")
-
-
-def t4t_ar(*args: str) -> subprocess.CompletedProcess:
-    command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar.cli"]
-    return subprocess.run(command + list(args), capture_output=True, text=True, timeout=600)
-
-
-def assert_user_error(result: subprocess.CompletedProcess, *fragments: str) -> None:
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    assert "Traceback" not in result.stderr
-    for fragment in fragments:
-        assert fragment in lines[0]
+from cli_runner import assert_user_error, t4t_ar
 
 
 def test_model_info_json_gives_the_paper_figures():

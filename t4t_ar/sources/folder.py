@@ -1,0 +1,274 @@
+"""Folders of RGB-D images: the TUM RGB-D layout and a plain color/ + depth/ + intrinsics.json layout.
+
+TUM RGB-D (https://cvg.cit.tum.de/data/datasets/rgbd-dataset/file_formats): rgb.txt and depth.txt list
+"timestamp filename" lines; colour and depth are paired by nearest timestamp (within 20 ms, as TUM's
+associate.py does); depth is a 16-bit PNG with 5000 units a metre; groundtruth.txt, when present, gives
+poses ("timestamp tx ty tz qx qy qz qw"). The intrinsics come from intrinsics.json if there is one, else
+from the Freiburg camera named in the folder's name.
+
+Plain: color/*.png|jpg and depth/*.png (16-bit) paired by file stem, intrinsics.json with fx, fy, cx, cy,
+width, height and optionally depth_scale (units a metre, default 1000) and fps (default 30); optional
+labels/transparent/*.png and labels/general/*.png (8-bit class indices) by the same stems.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass
+from decimal import Decimal, InvalidOperation
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from t4t_ar.frames import CameraIntrinsics, FrameError, Pose, RGBDFrame
+from t4t_ar.sources.base import FrameSource, SourceError
+
+COLOUR_SUFFIXES = (".png", ".jpg", ".jpeg")
+TUM_DEPTH_SCALE = 5000.0
+PLAIN_DEPTH_SCALE = 1000.0
+TUM_MAX_DIFFERENCE_NS = 20_000_000
+# The calibrated colour cameras of the TUM benchmark (its "Intrinsic Camera Calibration" page).
+TUM_CAMERAS = {
+    "freiburg1": (517.3, 516.5, 318.6, 255.3),
+    "freiburg2": (520.9, 521.0, 325.1, 249.7),
+    "freiburg3": (535.4, 539.2, 320.1, 247.6),
+}
+
+
+@dataclass(frozen=True)
+class _Entry:
+    """The files of one frame."""
+
+    timestamp_ns: int
+    colour: Path
+    depth: Path
+    labels: dict[str, Path]
+    pose: Pose | None = None
+
+
+class FolderSource(FrameSource):
+    """Frames from a folder in the TUM RGB-D or the plain layout."""
+
+    def __init__(self, folder: str | Path, depth_scale: float | None = None) -> None:
+        self.folder = Path(folder)
+        if not self.folder.is_dir():
+            raise SourceError(f"{self.folder}: not a folder")
+        if depth_scale is not None and not depth_scale > 0:
+            raise SourceError(f"depth scale must be positive, got {depth_scale}")
+        if (self.folder / "rgb.txt").is_file():
+            self.layout = "TUM RGB-D"
+            self.depth_scale = depth_scale or TUM_DEPTH_SCALE
+            self.intrinsics, self._entries = _tum_entries(self.folder)
+        else:
+            self.layout = "plain"
+            settings = _read_intrinsics_file(self.folder / "intrinsics.json")
+            self.depth_scale = depth_scale or float(settings.get("depth_scale", PLAIN_DEPTH_SCALE))
+            self.intrinsics = CameraIntrinsics.from_dict(settings)
+            self._entries = _plain_entries(self.folder, float(settings.get("fps", 30.0)))
+        self._first = self.read(0)  # a bad folder fails when opened, not halfway through a run
+
+    @property
+    def description(self) -> str:
+        return f"{self.folder} ({self.layout}, {len(self._entries)} frames)"
+
+    @property
+    def length(self) -> int:
+        return len(self._entries)
+
+    def __iter__(self) -> Iterator[RGBDFrame]:
+        yield self._first
+        for index in range(1, len(self._entries)):
+            yield self.read(index)
+
+    def read(self, index: int) -> RGBDFrame:
+        """Frame `index`, read from its files."""
+        entry = self._entries[index]
+        rgb = _read_colour(entry.colour)
+        depth = _read_depth(entry.depth, rgb.shape[:2], entry.colour, self.depth_scale)
+        labels = {head: _read_label(path, rgb.shape[:2], entry.colour) for head, path in entry.labels.items()}
+        try:
+            return RGBDFrame(rgb, depth, self._intrinsics_for(entry.colour, rgb), entry.timestamp_ns, entry.pose, labels)
+        except FrameError as error:
+            raise SourceError(f"{entry.colour}: {error}") from None
+
+    def _intrinsics_for(self, colour: Path, rgb: np.ndarray) -> CameraIntrinsics:
+        height, width = rgb.shape[:2]
+        if (self.intrinsics.width, self.intrinsics.height) != (width, height):
+            raise SourceError(
+                f"{colour} is {width}x{height} but the intrinsics are for "
+                f"{self.intrinsics.width}x{self.intrinsics.height}"
+            )
+        return self.intrinsics
+
+
+def _read_intrinsics_file(path: Path) -> dict:
+    if not path.is_file():
+        raise SourceError(f"{path}: missing; a plain RGB-D folder needs intrinsics.json (fx, fy, cx, cy, width, height)")
+    try:
+        values = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise SourceError(f"{path}: not valid JSON ({error})") from None
+    if not isinstance(values, dict):
+        raise SourceError(f"{path}: must hold a JSON object with fx, fy, cx, cy, width, height")
+    try:
+        CameraIntrinsics.from_dict(values)
+    except FrameError as error:
+        raise SourceError(f"{path}: {error}") from None
+    return values
+
+
+def _plain_entries(folder: Path, fps: float) -> list[_Entry]:
+    colour_dir, depth_dir = folder / "color", folder / "depth"
+    for needed in (colour_dir, depth_dir):
+        if not needed.is_dir():
+            raise SourceError(f"{folder}: no {needed.name}/ folder (expected color/, depth/ and intrinsics.json)")
+    colours = sorted(p for p in colour_dir.iterdir() if p.suffix.lower() in COLOUR_SUFFIXES)
+    if not colours:
+        raise SourceError(f"{colour_dir}: no colour images (.png or .jpg)")
+    entries = []
+    for index, colour in enumerate(colours):
+        depth = depth_dir / f"{colour.stem}.png"
+        if not depth.is_file():
+            raise SourceError(f"{depth}: missing; every colour image needs a depth PNG of the same name")
+        labels = {
+            head: path for head in ("transparent", "general")
+            if (path := folder / "labels" / head / f"{colour.stem}.png").is_file()
+        }
+        entries.append(_Entry(round(index * 1e9 / fps), colour, depth, labels))
+    return entries
+
+
+def _tum_entries(folder: Path) -> tuple[CameraIntrinsics, list[_Entry]]:
+    colours = _read_tum_list(folder / "rgb.txt")
+    depths = _read_tum_list(folder / "depth.txt")
+    if not colours:
+        raise SourceError(f"{folder / 'rgb.txt'}: lists no images")
+    if not depths:
+        raise SourceError(f"{folder / 'depth.txt'}: lists no images")
+    poses = _read_tum_poses(folder / "groundtruth.txt")
+    pairs = _associate([t for t, _ in colours], [t for t, _ in depths], TUM_MAX_DIFFERENCE_NS)
+    if not pairs:
+        raise SourceError(f"{folder}: no colour and depth images within 20 ms of each other")
+    pose_times = np.array([t for t, _ in poses], dtype=np.int64)
+    entries = []
+    for c, d in pairs:
+        timestamp, colour_name = colours[c]
+        pose = _nearest_pose(poses, pose_times, timestamp)
+        entries.append(_Entry(timestamp, folder / colour_name, folder / depths[d][1], {}, pose))
+    return _tum_intrinsics(folder, entries[0].colour), entries
+
+
+def _read_tum_list(path: Path) -> list[tuple[int, str]]:
+    if not path.is_file():
+        raise SourceError(f"{path}: missing; a TUM RGB-D folder needs rgb.txt and depth.txt")
+    rows = []
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        fields = line.split()
+        if not fields or fields[0].startswith("#"):
+            continue
+        if len(fields) < 2:
+            raise SourceError(f"{path}: line {number} is not 'timestamp filename'")
+        rows.append((_seconds_to_ns(fields[0], path, number), fields[1]))
+    return rows
+
+
+def _read_tum_poses(path: Path) -> list[tuple[int, Pose]]:
+    if not path.is_file():
+        return []
+    poses = []
+    for number, line in enumerate(path.read_text().splitlines(), start=1):
+        fields = line.split()
+        if not fields or fields[0].startswith("#"):
+            continue
+        if len(fields) != 8:
+            raise SourceError(f"{path}: line {number} is not 'timestamp tx ty tz qx qy qz qw'")
+        try:
+            values = np.array([float(v) for v in fields[1:]])
+            pose = Pose.from_translation_quaternion(values[:3], values[3:])
+        except (ValueError, FrameError) as error:
+            raise SourceError(f"{path}: line {number}: {error}") from None
+        poses.append((_seconds_to_ns(fields[0], path, number), pose))
+    return poses
+
+
+def _seconds_to_ns(text: str, path: Path, number: int) -> int:
+    try:
+        return int(Decimal(text) * 1_000_000_000)
+    except InvalidOperation:
+        raise SourceError(f"{path}: line {number}: {text!r} is not a timestamp in seconds") from None
+
+
+def _associate(first: list[int], second: list[int], max_difference: int) -> list[tuple[int, int]]:
+    """Pairs (i, j) of nearest timestamps, each used once, closest first, as TUM's associate.py."""
+    a, b = np.array(first, dtype=np.int64), np.array(second, dtype=np.int64)
+    order = np.argsort(b)
+    candidates = []
+    for i, position in enumerate(np.searchsorted(b[order], a)):
+        for j in order[max(position - 2, 0): position + 2]:
+            if abs(a[i] - b[j]) < max_difference:
+                candidates.append((abs(int(a[i]) - int(b[j])), i, int(j)))
+    used_first, used_second, pairs = set(), set(), []
+    for _, i, j in sorted(candidates):
+        if i not in used_first and j not in used_second:
+            used_first.add(i)
+            used_second.add(j)
+            pairs.append((i, j))
+    return sorted(pairs)
+
+
+def _nearest_pose(poses: list[tuple[int, Pose]], times: np.ndarray, timestamp: int) -> Pose | None:
+    if not poses:
+        return None
+    nearest = int(np.argmin(np.abs(times - timestamp)))
+    return poses[nearest][1] if abs(int(times[nearest]) - timestamp) < TUM_MAX_DIFFERENCE_NS else None
+
+
+def _tum_intrinsics(folder: Path, first_colour: Path) -> CameraIntrinsics:
+    height, width = _read_colour(first_colour).shape[:2]
+    if (folder / "intrinsics.json").is_file():
+        return CameraIntrinsics.from_dict(_read_intrinsics_file(folder / "intrinsics.json"))
+    match = re.search(r"freiburg([123])", folder.resolve().name)
+    if not match:
+        raise SourceError(
+            f"{folder}: missing intrinsics; add intrinsics.json (fx, fy, cx, cy, width, height) "
+            "or keep TUM's folder name (rgbd_dataset_freiburgN_...)"
+        )
+    fx, fy, cx, cy = TUM_CAMERAS[f"freiburg{match.group(1)}"]
+    return CameraIntrinsics(fx, fy, cx, cy, 640, 480).scaled(width, height)
+
+
+def _read_colour(path: Path) -> np.ndarray:
+    if not path.is_file():
+        raise SourceError(f"{path}: missing")
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise SourceError(f"{path}: not a readable image")
+    return np.ascontiguousarray(image[:, :, ::-1])
+
+
+def _read_depth(path: Path, shape: tuple[int, int], colour: Path, scale: float) -> np.ndarray:
+    if not path.is_file():
+        raise SourceError(f"{path}: missing")
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise SourceError(f"{path}: not a readable image")
+    if image.ndim != 2 or image.dtype != np.uint16:
+        kind = f"{image.dtype.itemsize * 8}-bit" + (f" with {image.shape[2]} channels" if image.ndim == 3 else "")
+        raise SourceError(f"{path}: depth must be a 16-bit single-channel PNG, this one is {kind}")
+    if image.shape != shape:
+        raise SourceError(
+            f"{path}: depth is {image.shape[1]}x{image.shape[0]} but {colour.name} is {shape[1]}x{shape[0]}"
+        )
+    return image.astype(np.float32) / np.float32(scale)
+
+
+def _read_label(path: Path, shape: tuple[int, int], colour: Path) -> np.ndarray:
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None or image.ndim != 2 or image.dtype != np.uint8:
+        raise SourceError(f"{path}: labels must be an 8-bit single-channel PNG of class indices")
+    if image.shape != shape:
+        raise SourceError(f"{path}: labels are {image.shape[1]}x{image.shape[0]} but {colour.name} is {shape[1]}x{shape[0]}")
+    return image

@@ -1,0 +1,25 @@
+"""Run the t4t-ar command in a real process, as a user would, and check its one-line errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+SCRIPT = Path(sys.executable).with_name("t4t-ar")
+
+
+def t4t_ar(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    """The finished process of `t4t-ar ARGS`."""
+    command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar.cli"]
+    return subprocess.run(command + list(args), capture_output=True, text=True, timeout=timeout)
+
+
+def assert_user_error(result: subprocess.CompletedProcess, *fragments: str) -> None:
+    """Exit status 2 and one line on stderr holding every fragment, no traceback."""
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    for fragment in fragments:
+        assert fragment in lines[0]
