@@ -1,0 +1,34 @@
+"""Glass things scattered over table tops, counters and shelves."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from t4t_ar.sources.synthetic import objects as ob
+from t4t_ar.sources.synthetic.scene import Part
+
+GLASSWARE: tuple[Callable[[tuple[float, float, float], np.random.Generator], list[Part]], ...] = (
+    lambda p, r: ob.cup(p, r.uniform(0.032, 0.045), r.uniform(0.08, 0.14)),
+    lambda p, r: ob.mug(p),
+    lambda p, r: ob.bowl(p, r.uniform(0.07, 0.12)),
+    lambda p, r: ob.bottle(p, r.uniform(0.03, 0.04), r.uniform(0.22, 0.32),
+                           str(r.choice(["green glass", "amber glass", "clear glass"]))),
+    lambda p, r: ob.jar(p, r, r.uniform(0.05, 0.08), r.uniform(0.12, 0.2)),
+    lambda p, r: ob.glass_box(p, r),
+    lambda p, r: ob.eyeglasses(p, r.uniform(-0.6, 0.6)),
+)
+
+
+def glassware_on(rng: np.random.Generator, centre: tuple[float, float], size: tuple[float, float], top: float,
+                 count: int, kinds: list[int] | None = None) -> list[Part]:
+    """Glass things spread over a rectangular surface (centre, size in x and y) at height `top`."""
+    kinds = kinds if kinds is not None else list(rng.integers(0, len(GLASSWARE), count))
+    columns = max(1, len(kinds))
+    xs = np.linspace(centre[0] - size[0] / 2 + 0.12, centre[0] + size[0] / 2 - 0.12, columns)
+    found: list[Part] = []
+    for x, kind in zip(xs, kinds):
+        y = centre[1] + rng.uniform(-0.25, 0.25) * size[1]
+        found += GLASSWARE[kind]((float(x + rng.uniform(-0.03, 0.03)), float(y), top), rng)
+    return found
