@@ -7,7 +7,10 @@ import json
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
+
+from t4t_ar.sources import SOURCE_HELP
 
 USER_ERROR = 2
 BACKEND_PAIR = ("torch", "onnxruntime")  # bench compares their times when both ran
@@ -55,7 +58,37 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--runs", type=int, default=10, help="timed runs (default: 10)")
     bench.add_argument("--warmup", type=int, default=3, help="untimed warm-up runs (default: 3)")
     bench.add_argument("--json", action="store_true", help="print JSON")
+
+    record = commands.add_parser("record", help="write the frames of any source to an MCAP recording")
+    record.add_argument("source", metavar="SOURCE", help=SOURCE_HELP)
+    _add_source_options(record)
+    _add_output_options(record)
+
+    synth = commands.add_parser("synth", help="render a synthetic walk through a scene to an MCAP recording")
+    synth.add_argument("scene", metavar="SCENE", help="corridor-glass-door, glass-wall-lobby, office-windows, "
+                       "kitchen-glassware or random")
+    _add_source_options(synth, default_frames=90)
+    _add_output_options(synth)
+
+    info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
+    info.add_argument("recording", metavar="FILE.mcap")
+    info.add_argument("--json", action="store_true", help="print JSON")
     return parser
+
+
+def _add_source_options(parser: argparse.ArgumentParser, default_frames: int | None = None) -> None:
+    what = "frames to render" if default_frames else "at most this many frames (default: all)"
+    parser.add_argument("--frames", type=int, default=default_frames,
+                        help=f"{what}" + (f" (default: {default_frames})" if default_frames else ""))
+    parser.add_argument("--seed", type=int, default=0, help="seed of a synthetic scene (default: 0)")
+    parser.add_argument("--glass-depth", default="through", choices=("through", "missing"),
+                        help="synthetic depth on glass: what lies behind, or no measurement (default: through)")
+    parser.add_argument("--depth-scale", type=float, help="depth PNG units a metre (default: 5000 TUM, 1000 plain)")
+
+
+def _add_output_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", required=True, help="the .mcap file to write")
+    parser.add_argument("--force", action="store_true", help="replace the output file if it exists")
 
 
 def _build(args: argparse.Namespace):
@@ -125,6 +158,86 @@ def cmd_bench(args: argparse.Namespace) -> None:
         print(f"  onnxruntime / torch time: {ratio:.2f}")
 
 
+def cmd_record(args: argparse.Namespace) -> None:
+    from t4t_ar.sources import open_source
+
+    output = _output_path(args)
+    source = open_source(args.source, frames=args.frames, seed=args.seed, depth_scale=args.depth_scale,
+                         glass_depth=args.glass_depth)
+    _record(source, output)
+
+
+def cmd_synth(args: argparse.Namespace) -> None:
+    from t4t_ar.sources import SYNTHETIC_PREFIX, open_source
+
+    output = _output_path(args)
+    source = open_source(SYNTHETIC_PREFIX + args.scene, frames=args.frames, seed=args.seed, glass_depth=args.glass_depth)
+    _record(source, output)
+
+
+def _output_path(args: argparse.Namespace) -> Path:
+    output = Path(args.output)
+    if output.suffix.lower() != ".mcap":
+        raise UserError(f"{output}: a recording's name must end in .mcap")
+    if output.exists() and not args.force:
+        raise UserError(f"{output}: already exists (pass --force to replace it)")
+    if not output.parent.is_dir():
+        raise UserError(f"{output.parent}: no such folder for the recording")
+    return output
+
+
+def _record(source, output: Path) -> None:
+    """Write every frame of `source` to `output` with a progress bar; an interruption keeps what was written."""
+    from tqdm import tqdm
+
+    from t4t_ar.record import RecordingWriter
+
+    written = 0
+    with source, RecordingWriter(output, metadata={"source": source.description}) as writer:
+        try:
+            for frame in tqdm(source, total=source.length, unit="frame", desc=output.name, file=sys.stderr):
+                writer.write_frame(frame)
+                written += 1
+        except KeyboardInterrupt:
+            print(f"t4t-ar: interrupted; {output} keeps the {written} frames written", file=sys.stderr)
+            raise
+    print(f"wrote {output}: {written} frames from {source.description}")
+
+
+def cmd_info(args: argparse.Namespace) -> None:
+    from t4t_ar.record import read_info
+
+    path = Path(args.recording)
+    if not path.is_file():
+        raise UserError(f"{path}: no such recording")
+    info = read_info(path)
+    if info.recovered and info.frames == 0:
+        raise UserError(f"{path}: damaged, and no complete frame could be recovered ({info.lost})")
+    if info.recovered:
+        print(f"t4t-ar: warning: {path} is damaged; recovered {info.frames} frames ({info.lost})", file=sys.stderr)
+    if args.json:
+        print(json.dumps(info.as_dict(), indent=2))
+        return
+    print(_describe_recording(info))
+
+
+def _describe_recording(info) -> str:
+    lines = [str(info.path)]
+    rate = f" at {(info.frames - 1) / info.duration_s:.1f} fps" if info.frames > 1 and info.duration_s > 0 else ""
+    lines.append(f"  frames      {info.frames} over {info.duration_s:.2f} s{rate}")
+    if info.intrinsics is not None:
+        k = info.intrinsics
+        lines.append(f"  resolution  {info.width}x{info.height}; fx {k.fx:.1f}, fy {k.fy:.1f}, cx {k.cx:.1f}, cy {k.cy:.1f}")
+    lines.append(f"  labels      {', '.join(info.labels) if info.labels else 'none'}")
+    lines.append(f"  guidance    {'yes' if info.has_guidance else 'no'}; audio {'yes' if info.has_audio else 'no'}")
+    if info.recovered:
+        lines.append(f"  damaged     recovered by scanning; lost {info.lost}")
+    lines.append("  topics")
+    width = max((len(topic) for topic in info.topics), default=0)
+    lines.extend(f"    {topic:<{width}}  {count}" for topic, count in sorted(info.topics.items()))
+    return "\n".join(lines)
+
+
 def cmd_default(_args: argparse.Namespace) -> None:
     """The main job on its embedded default: for now, the default model's figures."""
     args = build_parser().parse_args(["model", "info"])
@@ -135,6 +248,9 @@ COMMANDS = {
     ("model", "info"): cmd_model_info,
     ("model", "export"): cmd_model_export,
     ("bench", None): cmd_bench,
+    ("record", None): cmd_record,
+    ("synth", None): cmd_synth,
+    ("info", None): cmd_info,
     (None, None): cmd_default,
 }
 

@@ -1,0 +1,106 @@
+"""`t4t-ar record`, `synth` and `info` as a user runs them: real processes, real folders and recordings."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+from t4t_ar.record import RecordingReader
+
+from cli_runner import SCRIPT, assert_user_error, t4t_ar
+from folder_fixtures import depth_units, write_plain
+
+
+def test_a_folder_recorded_and_described(tmp_path):
+    write_plain(tmp_path / "walk", count=4, labels=True)
+    out = tmp_path / "walk.mcap"
+    result = t4t_ar("record", str(tmp_path / "walk"), "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "wrote" in result.stdout and "4 frames" in result.stdout
+    info = json.loads(t4t_ar("info", str(out), "--json").stdout)
+    assert info["frames"] == 4 and (info["width"], info["height"]) == (64, 48)
+    assert info["recovered"] is False
+    assert info["topics"]["/camera/rgb"] == 4 and info["topics"]["/camera/depth"] == 4
+    assert info["topics"]["/labels/transparent"] == 4 and "/labels/general" not in info["topics"]
+    assert "/tf" not in info["topics"]  # the plain folder has no poses
+    frames = list(RecordingReader(out))
+    np.testing.assert_allclose(frames[3].depth, depth_units(3) / 1000.0, atol=0.0006)
+    text = t4t_ar("info", str(out))
+    assert text.returncode == 0 and "frames      4" in text.stdout and "64x48" in text.stdout
+
+
+@pytest.mark.parametrize(
+    "damage, fragments",
+    [
+        (lambda f: [p.unlink() for p in (f / "color").iterdir()], ["color: no colour images"]),
+        (lambda f: cv2.imwrite(str(f / "depth/00000.png"), np.zeros((24, 32), np.uint16)),
+         ["depth/00000.png", "depth is 32x24 but 00000.jpg is 64x48"]),
+        (lambda f: cv2.imwrite(str(f / "depth/00000.png"), np.zeros((48, 64), np.uint8)),
+         ["depth/00000.png", "16-bit single-channel PNG, this one is 8-bit"]),
+        (lambda f: (f / "intrinsics.json").unlink(), ["intrinsics.json: missing"]),
+    ],
+)
+def test_a_bad_folder_gets_one_line_naming_the_file(tmp_path, damage, fragments):
+    folder = tmp_path / "walk"
+    write_plain(folder)
+    damage(folder)
+    result = t4t_ar("record", str(folder), "-o", str(tmp_path / "out.mcap"))
+    assert_user_error(result, *fragments)
+    assert not (tmp_path / "out.mcap").exists()
+
+
+def test_output_mistakes(tmp_path):
+    write_plain(tmp_path / "walk", count=1)
+    (tmp_path / "taken.mcap").write_bytes(b"precious")
+    assert_user_error(t4t_ar("record", str(tmp_path / "walk"), "-o", str(tmp_path / "taken.mcap")),
+                      "taken.mcap: already exists (pass --force")
+    assert (tmp_path / "taken.mcap").read_bytes() == b"precious"
+    assert_user_error(t4t_ar("record", str(tmp_path / "walk"), "-o", str(tmp_path / "x.bag")), "must end in .mcap")
+    assert_user_error(t4t_ar("record", str(tmp_path / "walk"), "-o", str(tmp_path / "no/x.mcap")), "no such folder")
+    assert_user_error(t4t_ar("synth", "moon-base", "-o", str(tmp_path / "m.mcap")), "moon-base")
+    assert_user_error(t4t_ar("synth", "random", "--frames", "0", "-o", str(tmp_path / "m.mcap")), "--frames 0")
+
+
+def test_info_on_files_that_are_not_recordings(tmp_path):
+    assert_user_error(t4t_ar("info", str(tmp_path / "absent.mcap")), "absent.mcap: no such recording")
+    (tmp_path / "noise.mcap").write_bytes(np.random.default_rng(0).bytes(5000))
+    assert_user_error(t4t_ar("info", str(tmp_path / "noise.mcap")), "noise.mcap")
+
+
+def test_a_truncated_recording_reports_what_was_recovered(tmp_path):
+    out = tmp_path / "walk.mcap"
+    assert t4t_ar("synth", "corridor-glass-door", "--frames", "6", "-o", str(out)).returncode == 0
+    data = out.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    result = t4t_ar("info", str(cut), "--json")
+    assert result.returncode == 0, result.stderr
+    info = json.loads(result.stdout)
+    assert info["recovered"] is True and 1 <= info["frames"] < 6
+    assert "warning" in result.stderr and "damaged" in result.stderr
+    header_only = tmp_path / "header.mcap"
+    header_only.write_bytes(data[:40])
+    assert_user_error(t4t_ar("info", str(header_only)), "header.mcap")
+
+
+def test_an_interrupted_recording_keeps_its_frames(tmp_path):
+    out = tmp_path / "long.mcap"
+    command = [str(SCRIPT), "synth", "glass-wall-lobby", "--frames", "2000", "-o", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 400_000):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    check = subprocess.run([str(SCRIPT.with_name("rerun")), "mcap", "check", str(out)], capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout + check.stderr
+    info = json.loads(t4t_ar("info", str(out), "--json").stdout)
+    assert info["recovered"] is False and 0 < info["frames"] < 2000
