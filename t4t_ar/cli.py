@@ -68,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("scene", metavar="SCENE", help="corridor-glass-door, glass-wall-lobby, office-windows, "
                        "kitchen-glassware or random")
     _add_source_options(synth, default_frames=90)
+    synth.add_argument("--size", default="640x480", help="image size WxH (default: 640x480, the RealSense's)")
     _add_output_options(synth)
 
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
@@ -171,8 +172,17 @@ def cmd_synth(args: argparse.Namespace) -> None:
     from t4t_ar.sources import SYNTHETIC_PREFIX, open_source
 
     output = _output_path(args)
-    source = open_source(SYNTHETIC_PREFIX + args.scene, frames=args.frames, seed=args.seed, glass_depth=args.glass_depth)
+    width, height = _parse_size(args.size)
+    source = open_source(SYNTHETIC_PREFIX + args.scene, frames=args.frames, seed=args.seed,
+                         glass_depth=args.glass_depth, size=(width, height))
     _record(source, output)
+
+
+def _parse_size(text: str) -> tuple[int, int]:
+    width, _, height = text.lower().partition("x")
+    if not (width.isdigit() and height.isdigit()):
+        raise UserError(f"--size {text}: expected WIDTHxHEIGHT, e.g. 640x480")
+    return int(width), int(height)
 
 
 def _output_path(args: argparse.Namespace) -> Path:

@@ -65,6 +65,7 @@ def test_output_mistakes(tmp_path):
     assert_user_error(t4t_ar("record", str(tmp_path / "walk"), "-o", str(tmp_path / "no/x.mcap")), "no such folder")
     assert_user_error(t4t_ar("synth", "moon-base", "-o", str(tmp_path / "m.mcap")), "moon-base")
     assert_user_error(t4t_ar("synth", "random", "--frames", "0", "-o", str(tmp_path / "m.mcap")), "--frames 0")
+    assert_user_error(t4t_ar("synth", "random", "--size", "big", "-o", str(tmp_path / "m.mcap")), "--size big")
 
 
 def test_info_on_files_that_are_not_recordings(tmp_path):
@@ -75,7 +76,8 @@ def test_info_on_files_that_are_not_recordings(tmp_path):
 
 def test_a_truncated_recording_reports_what_was_recovered(tmp_path):
     out = tmp_path / "walk.mcap"
-    assert t4t_ar("synth", "corridor-glass-door", "--frames", "6", "-o", str(out)).returncode == 0
+    assert t4t_ar("synth", "corridor-glass-door", "--frames", "6", "--size", "160x120", "-o", str(out)).returncode == 0
+    assert json.loads(t4t_ar("info", str(out), "--json").stdout)["width"] == 160
     data = out.read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.6)])

@@ -42,14 +42,19 @@ def open_source(
     seed: int = 0,
     depth_scale: float | None = None,
     glass_depth: str = "through",
+    size: tuple[int, int] = (640, 480),
 ) -> FrameSource:
-    """The source named by `spec`; `frames` is the length of a synthetic walk and a maximum for the others."""
+    """The source named by `spec`; `frames` is the length of a synthetic walk and a maximum for the others.
+
+    `seed`, `glass_depth` and `size` (width, height) apply to synthetic scenes, `depth_scale` to folders.
+    """
     if frames is not None and frames < 1:
         raise SourceError(f"--frames {frames} must be at least 1")
     if spec.startswith(SYNTHETIC_PREFIX):
         from t4t_ar.sources.synthetic import SyntheticSource
 
-        return SyntheticSource(spec[len(SYNTHETIC_PREFIX):], frames=frames or 90, seed=seed, glass_depth=glass_depth)
+        return SyntheticSource(spec[len(SYNTHETIC_PREFIX):], frames=frames or 90, seed=seed, glass_depth=glass_depth,
+                               width=size[0], height=size[1])
     source = _open_other(spec, depth_scale)
     return source if frames is None else LimitedSource(source, frames)
 
