@@ -238,6 +238,8 @@ def _describe_recording(info) -> str:
     if info.intrinsics is not None:
         k = info.intrinsics
         lines.append(f"  resolution  {info.width}x{info.height}; fx {k.fx:.1f}, fy {k.fy:.1f}, cx {k.cx:.1f}, cy {k.cy:.1f}")
+    if "source" in info.metadata:
+        lines.append(f"  source      {info.metadata['source']}")
     lines.append(f"  labels      {', '.join(info.labels) if info.labels else 'none'}")
     lines.append(f"  guidance    {'yes' if info.has_guidance else 'no'}; audio {'yes' if info.has_audio else 'no'}")
     if info.recovered:

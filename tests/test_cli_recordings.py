@@ -33,6 +33,7 @@ def test_a_folder_recorded_and_described(tmp_path):
     np.testing.assert_allclose(frames[3].depth, depth_units(3) / 1000.0, atol=0.0006)
     text = t4t_ar("info", str(out))
     assert text.returncode == 0 and "frames      4" in text.stdout and "64x48" in text.stdout
+    assert f"source      {tmp_path / 'walk'} (plain, 4 frames)" in text.stdout
 
 
 @pytest.mark.parametrize(
