@@ -24,3 +24,15 @@ HEAD_CLASSES: dict[str, tuple[str, ...]] = {
     "general": STANFORD2D3D_CLASSES,
 }
 """Class names of each head of the model, by head name."""
+
+OVERLAY_GROUPS: dict[str, tuple[str, ...]] = {
+    "floor": ("floor",),
+    "door": ("door",),
+    "wall": ("wall",),
+    "obstacles": ("beam", "bookcase", "chair", "clutter", "column", "sofa", "table"),
+}
+"""The general classes an overlay draws, as groups of Stanford2D3D classes: the walkable path, doors, walls and
+what stands in the way (board, ceiling and window are left to the scene and to the transparent head)."""
+
+OVERLAY_CLASSES: tuple[str, ...] = (*OVERLAY_GROUPS, *TRANS10K_CLASSES[1:])
+"""Every class a palette styles: the general groups, then the transparent classes, in drawing order."""
