@@ -1,0 +1,235 @@
+"""The overlay renderer: label maps drawn onto the camera image by a palette, for video or optical see-through.
+
+Drawing order: the general groups (floor, door, wall, obstacles), then the transparent classes on top, so glass
+seen against a wall is drawn as glass. Per class: a fill blended at its opacity, diagonal hatching, an outline
+inside the region's boundary with a casing on both sides of it, and a label with the class name and, when
+depth is given, its distance in a black box with white text (21:1). On video the scene outside the highlighted
+regions is dimmed and its edges can be sharpened; on optical see-through the renderer returns the display's
+light alone (black shows nothing) and `optical_view` shows what the wearer sees.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from t4t_ar.classes import OVERLAY_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES
+from t4t_ar.render.contrast import optical_view
+from t4t_ar.render.palette import Palette
+
+HATCH_PERIOD = 12
+"""Pixels between diagonal stripes at 640 wide."""
+LABEL_GRID = 8
+"""Labels are placed on a map this many times smaller than the image, which is cheap and steady enough."""
+MIN_LABEL_AREA = 0.01
+"""A region needs this share of the image to carry a label."""
+FONT = cv2.FONT_HERSHEY_DUPLEX
+
+
+@dataclass(frozen=True)
+class _Tables:
+    """A palette as lookup tables indexed by region id (id 0: not highlighted), shaped for cv2.LUT."""
+
+    general_ids: np.ndarray
+    transparent_ids: np.ndarray
+    colour: np.ndarray
+    casing: np.ndarray
+    fill_alpha: np.ndarray
+    hatches: np.ndarray
+    outline_px: np.ndarray
+    casing_px: np.ndarray
+    names: tuple[str, ...]
+    labelled: np.ndarray
+
+
+def _tables(palette: Palette) -> _Tables:
+    names = ("",) + OVERLAY_CLASSES
+    styles = [None] + [palette.classes[name] for name in OVERLAY_CLASSES]
+
+    def table(value, channels: int = 1) -> np.ndarray:
+        rows = np.zeros((256, channels), np.uint8)
+        for index, style in enumerate(styles):
+            if style is not None and style.show:
+                rows[index] = value(style)
+        return rows.reshape(256, 1, channels) if channels > 1 else rows.ravel()
+
+    general_ids = np.zeros(256, np.uint8)
+    for group, members in OVERLAY_GROUPS.items():
+        for member in members:
+            general_ids[STANFORD2D3D_CLASSES.index(member)] = names.index(group) if palette.classes[group].show else 0
+    transparent_ids = np.zeros(256, np.uint8)
+    for index, name in enumerate(TRANS10K_CLASSES[1:], start=1):
+        transparent_ids[index] = names.index(name) if palette.classes[name].show else 0
+    return _Tables(
+        general_ids=general_ids, transparent_ids=transparent_ids,
+        colour=table(lambda s: s.colour, 3),
+        casing=table(lambda s: s.casing or (0, 0, 0), 3),
+        fill_alpha=table(lambda s: round(255 * s.opacity) if s.fills else 0),
+        hatches=table(lambda s: 1 if s.hatches else 0),
+        outline_px=table(lambda s: s.outline_px if s.outlines else 0),
+        casing_px=table(lambda s: s.casing_px),
+        names=names, labelled=table(lambda s: 1 if s.label else 0).astype(bool),
+    )
+
+
+class OverlayRenderer:
+    """Draws label maps onto frames by one palette; built once, used for every frame."""
+
+    def __init__(self, palette: Palette, display: str | None = None) -> None:
+        self.palette = palette
+        self.display = display or palette.display
+        self.tables = _tables(palette)
+        self._stripes: dict[tuple[int, int], np.ndarray] = {}
+        self._constants: dict[tuple, np.ndarray] = {}
+        casings = {palette.classes[name].casing for name in palette.highlighted if palette.classes[name].casing_px}
+        self._one_casing = next(iter(casings)) if len(casings) == 1 else None
+        level = np.arange(256, dtype=np.float32) * np.float32(1.0 - palette.dimming)
+        self._dim = np.clip(np.round(level), 0, 255).astype(np.uint8)
+
+    def regions(self, labels: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The id of the highlighted class at each pixel (0: none); transparent classes win over general ones."""
+        general, transparent = labels.get("general"), labels.get("transparent")
+        if general is None and transparent is None:
+            raise ValueError("the overlay needs labels of at least one head (transparent or general)")
+        ids = None if general is None else cv2.LUT(general, self.tables.general_ids)
+        if transparent is not None:
+            # Transparent ids all come after the general groups', so the larger id is the one to draw.
+            glass = cv2.LUT(transparent, self.tables.transparent_ids)
+            ids = glass if ids is None else np.maximum(glass, ids)
+        return ids
+
+    def render(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None) -> np.ndarray:
+        """The displayed image (video: the composite; optical: the display's light on black), uint8 HxWx3."""
+        t = self.tables
+        region = self.regions(labels)
+        inside = region > 0
+        distance = _distance_to_boundary(region)
+        colour = cv2.LUT(cv2.merge([region, region, region]), t.colour)
+        video = self.display == "video"
+        out = self._background(rgb, inside) if video else np.zeros_like(rgb)
+        alpha = cv2.LUT(region, t.fill_alpha)
+        if alpha.any():
+            weight = alpha.astype(np.float32) * np.float32(1 / 255)
+            underneath = out if video else np.zeros_like(rgb)
+            out = cv2.blendLinear(colour, underneath, weight, 1.0 - weight)
+        solid = (cv2.LUT(region, t.hatches) > 0) & self._stripe_mask(rgb.shape[:2])
+        solid |= distance < cv2.LUT(region, t.outline_px)
+        solid &= inside
+        cv2.copyTo(colour, solid.view(np.uint8), out)
+        if video:
+            self._draw_casing(out, region, inside, distance)
+        self._draw_labels(out, region, depth)
+        return out
+
+    def seen(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None) -> np.ndarray:
+        """What the wearer sees: the composite on video, the world through the visor plus the light on optical."""
+        shown = self.render(rgb, labels, depth)
+        if self.display == "video":
+            return shown
+        return optical_view(rgb, shown).astype(np.uint8)
+
+    def _background(self, rgb: np.ndarray, inside: np.ndarray) -> np.ndarray:
+        base = rgb
+        if self.palette.edge_enhancement > 0:
+            amount = 2.0 * self.palette.edge_enhancement
+            base = cv2.addWeighted(rgb, 1.0 + amount, cv2.GaussianBlur(rgb, (5, 5), 0), -amount, 0)
+        if self.palette.dimming <= 0:
+            return base.copy()
+        out = cv2.LUT(base, self._dim)
+        cv2.copyTo(base, inside.view(np.uint8), out)
+        return out
+
+    def _draw_casing(self, out: np.ndarray, region: np.ndarray, inside: np.ndarray, distance: np.ndarray) -> None:
+        t = self.tables
+        reach = int(t.casing_px.max())
+        if reach == 0:
+            return
+        width = cv2.LUT(region, t.outline_px)
+        inner = inside & (distance >= width) & (distance < width + cv2.LUT(region, t.casing_px))
+        # Just outside a region, the casing of the nearest highlighted class (the largest id nearby wins ties).
+        near = cv2.dilate(region, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8))
+        outer = ~inside & (distance < cv2.LUT(near, t.casing_px)) & (cv2.LUT(near, t.outline_px) > 0)
+        drawn = (inner | outer).view(np.uint8)
+        if self._one_casing is not None:
+            cv2.copyTo(self._constant(self._one_casing, out.shape), drawn, out)
+            return
+        owner = region.copy()
+        cv2.copyTo(near, outer.view(np.uint8), owner)
+        cv2.copyTo(cv2.LUT(cv2.merge([owner, owner, owner]), t.casing), drawn, out)
+
+    def _constant(self, colour: tuple[int, int, int], shape: tuple[int, ...]) -> np.ndarray:
+        key = (colour, shape)
+        if key not in self._constants:
+            self._constants[key] = np.full(shape, colour, np.uint8)
+        return self._constants[key]
+
+    def _stripe_mask(self, shape: tuple[int, int]) -> np.ndarray:
+        if shape not in self._stripes:
+            period = max(6, round(HATCH_PERIOD * shape[1] / 640))
+            y, x = np.ogrid[: shape[0], : shape[1]]
+            self._stripes[shape] = ((x + y) % period) < max(2, period // 4)
+        return self._stripes[shape]
+
+    def _draw_labels(self, picture: np.ndarray, region: np.ndarray, depth: np.ndarray | None) -> None:
+        t = self.tables
+        small = region[::LABEL_GRID, ::LABEL_GRID]
+        small_depth = None if depth is None else depth[::LABEL_GRID, ::LABEL_GRID]
+        scale = self.palette.label_scale * picture.shape[1] / 640 * 0.6
+        for class_id in np.unique(small):
+            if class_id == 0 or not t.labelled[class_id]:
+                continue
+            count, components, stats, centroids = cv2.connectedComponentsWithStats((small == class_id).astype(np.uint8))
+            for component in range(1, count):
+                if stats[component, cv2.CC_STAT_AREA] < MIN_LABEL_AREA * small.size:
+                    continue
+                text = t.names[class_id]
+                if small_depth is not None:
+                    text += _distance_text(components == component, small_depth)
+                x, y = centroids[component] * LABEL_GRID
+                _text_box(picture, text, (int(x), int(y)), scale)
+
+
+def _distance_text(component: np.ndarray, depth: np.ndarray) -> str:
+    """" 2.3 m": the median depth along the region's edge, "" when nothing there was measured.
+
+    The edge, not the inside: a depth camera sees through glass, but a door's or window's frame is where it is.
+    """
+    edge = component & ~cv2.erode(component.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    values = depth[edge & (depth > 0)]
+    return f" {float(np.median(values)):.1f} m" if values.size else ""
+
+
+def _distance_to_boundary(region: np.ndarray) -> np.ndarray:
+    """Whole pixels to the nearest place where the region id changes (0 on the boundary itself, at most 255)."""
+    edge = np.zeros(region.shape, np.uint8)
+    horizontal = region[:, 1:] != region[:, :-1]
+    vertical = region[1:] != region[:-1]
+    edge[:, 1:] |= horizontal
+    edge[:, :-1] |= horizontal
+    edge[1:] |= vertical
+    edge[:-1] |= vertical
+    if not edge.any():
+        return np.full(region.shape, 255, np.uint8)
+    # Chessboard distance in whole pixels: twice as fast as Euclidean, and it errs on the side of thicker lines
+    # (by up to 1.4x on diagonal edges); uint8 compares with the uint8 width tables at no cost.
+    return cv2.distanceTransform(1 - edge, cv2.DIST_C, 3, dstType=cv2.CV_8U)
+
+
+def _text_box(picture: np.ndarray, text: str, centre: tuple[int, int], scale: float) -> None:
+    """White text on a black box centred on `centre`, kept inside the picture."""
+    thickness = max(1, round(scale * 2))
+    (width, height), baseline = cv2.getTextSize(text, FONT, scale, thickness)
+    pad = max(2, round(4 * scale))
+    x = int(np.clip(centre[0] - width // 2, pad, max(pad, picture.shape[1] - width - pad)))
+    y = int(np.clip(centre[1] + height // 2, height + pad, max(height + pad, picture.shape[0] - baseline - pad)))
+    cv2.rectangle(picture, (x - pad, y - height - pad), (x + width + pad, y + baseline + pad), (0, 0, 0), cv2.FILLED)
+    cv2.putText(picture, text, (x, y), FONT, scale, (255, 255, 255), thickness, cv2.LINE_AA)
+
+
+def render_overlay(rgb: np.ndarray, labels: Mapping[str, np.ndarray], palette: Palette,
+                   depth: np.ndarray | None = None, display: str | None = None) -> np.ndarray:
+    """One frame's overlay (see OverlayRenderer.render); build an OverlayRenderer to draw many."""
+    return OverlayRenderer(palette, display).render(rgb, labels, depth)
