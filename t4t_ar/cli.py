@@ -71,6 +71,22 @@ def build_parser() -> argparse.ArgumentParser:
     synth.add_argument("--size", default="640x480", help="image size WxH (default: 640x480, the RealSense's)")
     _add_output_options(synth)
 
+    palette = commands.add_parser("palette", help="list, check and preview contrast palettes")
+    palette_commands = palette.add_subparsers(dest="palette_command", parser_class=_Parser, required=True)
+    palette_commands.add_parser("list", help="the bundled palettes and whom each serves")
+    check = palette_commands.add_parser("check", help="contrast on indoor backgrounds and glass classes under CVD")
+    check.add_argument("palettes", metavar="FILE", nargs="+", help="palette files or bundled palette names")
+    check.add_argument("--display", default="own", choices=("own", "video", "optical", "all"),
+                       help="display model that decides pass: each palette's own (default), one, or all")
+    check.add_argument("--json", action="store_true", help="print JSON")
+    preview = palette_commands.add_parser("preview", help="a sheet of the overlay under each vision and display")
+    preview.add_argument("palette", metavar="FILE", help="a palette file or bundled palette name")
+    preview.add_argument("input", metavar="IMAGE_OR_RECORDING", help="an image with --labels, or a recording .mcap")
+    preview.add_argument("--labels", help="transparent-head label PNG for an image (Trans10K masks_12 are found)")
+    preview.add_argument("--general-labels", help="general-head label PNG for an image")
+    preview.add_argument("--frame", type=int, help="frame of a recording (default: the middle one)")
+    preview.add_argument("-o", "--output", required=True, help="the .png to write")
+
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
     info.add_argument("recording", metavar="FILE.mcap")
     info.add_argument("--json", action="store_true", help="print JSON")
@@ -250,6 +266,90 @@ def _describe_recording(info) -> str:
     return "\n".join(lines)
 
 
+def cmd_palette_list(_args: argparse.Namespace) -> None:
+    from t4t_ar.render.palette import DEFAULT_PALETTE, bundled_palettes, load_palette
+
+    for path in bundled_palettes():
+        palette = load_palette(path)
+        default = " (default)" if palette.name == DEFAULT_PALETTE else ""
+        print(f"{palette.name:<22} {palette.display:<8} {palette.description}{default}")
+
+
+def cmd_palette_check(args: argparse.Namespace) -> int:
+    from t4t_ar.render.palette import load_palette
+    from t4t_ar.render.palette_check import check_palette
+
+    reports = [check_palette(load_palette(name), args.display) for name in args.palettes]
+    if args.json:
+        print(json.dumps([report.as_dict() for report in reports], indent=2))
+    else:
+        for report in reports:
+            print(_describe_check(report))
+    return 0 if all(report.passed for report in reports) else 1
+
+
+def _describe_check(report) -> str:
+    from t4t_ar.render.palette_check import GLASS_STUFF, MIN_DELTA_E
+
+    lines = [f"{report.palette.name}: {'PASS' if report.passed else 'FAIL'} (judged on {', '.join(report.judged)})"]
+    for display, result in report.displays.items():
+        judged = "" if display in report.judged else "  (not judged)"
+        weakest = min(result.classes, key=lambda name: result.classes[name][0])
+        value, where = result.classes[weakest]
+        lines.append(f"  {display:<8} min contrast {result.min_contrast:5.2f}:1 (needs {result.threshold:g}:1), "
+                     f"weakest {weakest} on {where}{judged}")
+        failing = [f"{name} {v:.2f} on {w}" for name, (v, w) in result.classes.items() if v < result.threshold]
+        if failing and display in report.judged:
+            lines.append(f"           below: {'; '.join(failing)}")
+    visions = ", ".join(f"{vision} {value:.1f}" for vision, value in report.delta_e.items())
+    lines.append(f"  glass classes ({', '.join(GLASS_STUFF)}) min CIEDE2000 {report.min_delta_e:.1f} "
+                 f"(needs {MIN_DELTA_E:g}): {visions}")
+    lines.extend(f"  problem: {problem}" for problem in report.problems)
+    return "\n".join(lines)
+
+
+def cmd_palette_preview(args: argparse.Namespace) -> None:
+    import cv2
+
+    from t4t_ar.render.palette import load_palette
+    from t4t_ar.render.preview import preview_sheet
+
+    palette = load_palette(args.palette)
+    output = Path(args.output)
+    if output.suffix.lower() != ".png":
+        raise UserError(f"{output}: the preview is a PNG; give a name ending in .png")
+    rgb, labels, depth = _preview_input(args)
+    sheet = preview_sheet(rgb, labels, palette, depth)
+    if not cv2.imwrite(str(output), sheet[:, :, ::-1]):
+        raise UserError(f"{output}: could not be written")
+    print(f"wrote {output} ({sheet.shape[1]}x{sheet.shape[0]}): {palette.name} under normal, protan, deutan and "
+          "tritan vision and on an optical see-through display")
+
+
+def _preview_input(args: argparse.Namespace):
+    """rgb, labels and depth of the preview's frame: a recording's, or an image's with its label PNGs."""
+    from t4t_ar.render.images import read_image_with_labels
+
+    source = Path(args.input)
+    if source.suffix.lower() == ".mcap":
+        from t4t_ar.record import RecordingReader
+
+        if not source.is_file():
+            raise UserError(f"{source}: no such recording")
+        with RecordingReader(source) as reader:
+            if len(reader) == 0:
+                raise UserError(f"{source}: the recording holds no frames")
+            index = len(reader) // 2 if args.frame is None else args.frame
+            if not 0 <= index < len(reader):
+                raise UserError(f"--frame {index}: {source} has frames 0 to {len(reader) - 1}")
+            frame = reader.frame(index)
+        if not frame.labels:
+            raise UserError(f"{source}: frame {index} has no labels to draw (record one with labels, e.g. t4t-ar synth)")
+        return frame.rgb, frame.labels, frame.depth
+    rgb, labels = read_image_with_labels(source, args.labels, args.general_labels)
+    return rgb, labels, None
+
+
 def cmd_default(_args: argparse.Namespace) -> None:
     """The main job on its embedded default: for now, the default model's figures."""
     args = build_parser().parse_args(["model", "info"])
@@ -263,6 +363,9 @@ COMMANDS = {
     ("record", None): cmd_record,
     ("synth", None): cmd_synth,
     ("info", None): cmd_info,
+    ("palette", "list"): cmd_palette_list,
+    ("palette", "check"): cmd_palette_check,
+    ("palette", "preview"): cmd_palette_preview,
     (None, None): cmd_default,
 }
 
@@ -270,9 +373,10 @@ COMMANDS = {
 def main(argv: Sequence[str] | None = None) -> int:
     """Run t4t-ar; returns the exit status."""
     args = build_parser().parse_args(argv)
-    command = COMMANDS[(args.command, getattr(args, "model_command", None))]
+    subcommand = getattr(args, "model_command", None) or getattr(args, "palette_command", None)
+    command = COMMANDS[(args.command, subcommand)]
     try:
-        command(args)
+        status = command(args)
     except (UserError, ValueError) as error:
         print(f"t4t-ar: error: {error}", file=sys.stderr)
         return USER_ERROR
@@ -283,7 +387,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("t4t-ar: interrupted", file=sys.stderr)
         return 130
-    return 0
+    return status or 0
 
 
 if __name__ == "__main__":
