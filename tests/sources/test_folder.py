@@ -1,6 +1,7 @@
 """Folder sources: the TUM RGB-D layout and the plain layout, read from real image files."""
 
 import json
+import sys
 
 import cv2
 import numpy as np
@@ -121,12 +122,7 @@ def test_unknown_sources_are_named(tmp_path):
         open_source(str(tmp_path / "gone.mcap"))
 
 
-def test_realsense_without_its_package_says_how_to_install():
-    pytest.importorskip("t4t_ar.sources.realsense")
-    try:
-        __import__("pyrealsense2")
-    except ImportError:
-        with pytest.raises(SourceError, match=r"pip install 't4t-ar\[realsense\]'"):
-            open_source("realsense")
-    else:
-        pytest.skip("pyrealsense2 is installed here")
+def test_realsense_without_its_package_says_how_to_install(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyrealsense2", None)  # how Python marks a module that cannot be imported
+    with pytest.raises(SourceError, match=r"pyrealsense2 package is not installed.*pip install 't4t-ar\[realsense\]'"):
+        open_source("realsense")
