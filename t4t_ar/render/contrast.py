@@ -13,6 +13,7 @@ from __future__ import annotations
 import warnings
 from typing import Literal
 
+import cv2
 import numpy as np
 
 with warnings.catch_warnings():
@@ -131,8 +132,6 @@ def boundary_contrast(shown: np.ndarray, surround: np.ndarray, mask: np.ndarray,
     the region's inner boundary is compared with its neighbours just outside, and the `percentile` of those
     contrasts is returned: a glass door's outline is judged where it is hardest to see.
     """
-    import cv2
-
     mask = np.asarray(mask, bool)
     if not mask.any() or mask.all():
         return float("nan")

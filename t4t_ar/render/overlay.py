@@ -227,9 +227,3 @@ def _text_box(picture: np.ndarray, text: str, centre: tuple[int, int], scale: fl
     y = int(np.clip(centre[1] + height // 2, height + pad, max(height + pad, picture.shape[0] - baseline - pad)))
     cv2.rectangle(picture, (x - pad, y - height - pad), (x + width + pad, y + baseline + pad), (0, 0, 0), cv2.FILLED)
     cv2.putText(picture, text, (x, y), FONT, scale, (255, 255, 255), thickness, cv2.LINE_AA)
-
-
-def render_overlay(rgb: np.ndarray, labels: Mapping[str, np.ndarray], palette: Palette,
-                   depth: np.ndarray | None = None, display: str | None = None) -> np.ndarray:
-    """One frame's overlay (see OverlayRenderer.render); build an OverlayRenderer to draw many."""
-    return OverlayRenderer(palette, display).render(rgb, labels, depth)

@@ -25,6 +25,7 @@ import numpy as np
 
 from t4t_ar.frames import CameraIntrinsics, FrameError, Pose, RGBDFrame
 from t4t_ar.sources.base import FrameSource, SourceError
+from t4t_ar.sources.image_files import read_colour, read_labels
 
 COLOUR_SUFFIXES = (".png", ".jpg", ".jpeg")
 TUM_DEPTH_SCALE = 5000.0
@@ -86,9 +87,9 @@ class FolderSource(FrameSource):
     def read(self, index: int) -> RGBDFrame:
         """Frame `index`, read from its files."""
         entry = self._entries[index]
-        rgb = _read_colour(entry.colour)
+        rgb = read_colour(entry.colour)
         depth = _read_depth(entry.depth, rgb.shape[:2], entry.colour, self.depth_scale)
-        labels = {head: _read_label(path, rgb.shape[:2], entry.colour) for head, path in entry.labels.items()}
+        labels = {head: read_labels(path, rgb.shape[:2], entry.colour) for head, path in entry.labels.items()}
         try:
             return RGBDFrame(rgb, depth, self._intrinsics_for(entry.colour, rgb), entry.timestamp_ns, entry.pose, labels)
         except FrameError as error:
@@ -227,7 +228,7 @@ def _nearest_pose(poses: list[tuple[int, Pose]], times: np.ndarray, timestamp: i
 
 
 def _tum_intrinsics(folder: Path, first_colour: Path) -> CameraIntrinsics:
-    height, width = _read_colour(first_colour).shape[:2]
+    height, width = read_colour(first_colour).shape[:2]
     if (folder / "intrinsics.json").is_file():
         return CameraIntrinsics.from_dict(_read_intrinsics_file(folder / "intrinsics.json"))
     match = re.search(r"freiburg([123])", folder.resolve().name)
@@ -238,15 +239,6 @@ def _tum_intrinsics(folder: Path, first_colour: Path) -> CameraIntrinsics:
         )
     fx, fy, cx, cy = TUM_CAMERAS[f"freiburg{match.group(1)}"]
     return CameraIntrinsics(fx, fy, cx, cy, 640, 480).scaled(width, height)
-
-
-def _read_colour(path: Path) -> np.ndarray:
-    if not path.is_file():
-        raise SourceError(f"{path}: missing")
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None:
-        raise SourceError(f"{path}: not a readable image")
-    return np.ascontiguousarray(image[:, :, ::-1])
 
 
 def _read_depth(path: Path, shape: tuple[int, int], colour: Path, scale: float) -> np.ndarray:
@@ -263,12 +255,3 @@ def _read_depth(path: Path, shape: tuple[int, int], colour: Path, scale: float) 
             f"{path}: depth is {image.shape[1]}x{image.shape[0]} but {colour.name} is {shape[1]}x{shape[0]}"
         )
     return image.astype(np.float32) / np.float32(scale)
-
-
-def _read_label(path: Path, shape: tuple[int, int], colour: Path) -> np.ndarray:
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None or image.ndim != 2 or image.dtype != np.uint8:
-        raise SourceError(f"{path}: labels must be an 8-bit single-channel PNG of class indices")
-    if image.shape != shape:
-        raise SourceError(f"{path}: labels are {image.shape[1]}x{image.shape[0]} but {colour.name} is {shape[1]}x{shape[0]}")
-    return image
