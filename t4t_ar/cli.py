@@ -87,6 +87,37 @@ def build_parser() -> argparse.ArgumentParser:
     preview.add_argument("--frame", type=int, help="frame of a recording (default: the middle one)")
     preview.add_argument("-o", "--output", required=True, help="the .png to write")
 
+    train = commands.add_parser("train", help="train Trans4Trans (the paper's recipe); torchrun -m t4t_ar for DDP")
+    train.add_argument("config", metavar="CONFIG", help="a bundled configuration name (e.g. synthetic-demo, "
+                       "trans4trans-tiny-dual) or a .toml file")
+    train.add_argument("-o", "--output", help="run folder (default: runs/NAME)")
+    train.add_argument("--resume", action="store_true", help="continue from the run folder's last.pt")
+    train.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"), help="default: auto")
+    train.add_argument("--iterations", type=int, help="total iterations (instead of the config's epochs)")
+    train.add_argument("--epochs", type=int, help="epochs")
+    train.add_argument("--batch-size", type=int, help="images a process per iteration")
+    train.add_argument("--size", help="input size WxH or one side, multiples of 32 (default: the config's)")
+    train.add_argument("--lr", type=float, help="encoder learning rate")
+    train.add_argument("--workers", type=int, help="data-loading processes")
+    train.add_argument("--trans10k", metavar="ROOT", help="Trans10K-v2 root for the config's trans10k entries")
+    train.add_argument("--stanford2d3d", metavar="ROOT", help="Stanford2D3D root for the config's entries")
+    train.add_argument("--init", metavar="FILE", help="ImageNet PVT (or any) weights to start from; none: scratch")
+
+    evaluate = commands.add_parser("eval", help="pixel accuracy, mIoU and per-class IoU of weights on a dataset")
+    evaluate.add_argument("--weights", help="checkpoint (default: the bundled demo weights)")
+    evaluate.add_argument("--dataset", required=True, choices=("trans10k", "stanford2d3d", "synthetic"))
+    evaluate.add_argument("--root", help="dataset root (a synthetic cache for synthetic; default: rendered now)")
+    evaluate.add_argument("--split", help="split (default: test)")
+    evaluate.add_argument("--scene", default="all", help="synthetic scene, or all (default: all)")
+    evaluate.add_argument("--seed", type=int, default=None, help="first synthetic seed (default: 1000000, held out)")
+    evaluate.add_argument("--walks", type=int, default=20, help="synthetic walks (default: 20)")
+    evaluate.add_argument("--frames", type=int, default=5, help="synthetic frames a walk (default: 5)")
+    evaluate.add_argument("--size", help="model input WxH (default: the checkpoint's training size, else 512)")
+    evaluate.add_argument("--variant", default="tiny", help="for checkpoints that do not say (default: tiny)")
+    evaluate.add_argument("--heads", default="dual", help="for checkpoints that do not say (default: dual)")
+    evaluate.add_argument("--batch-size", type=int, default=4, help="default: 4")
+    evaluate.add_argument("--json", action="store_true", help="print {head: {pixAcc, mIoU, per_class}}")
+
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
     info.add_argument("recording", metavar="FILE.mcap")
     info.add_argument("--json", action="store_true", help="print JSON")
@@ -350,6 +381,113 @@ def _preview_input(args: argparse.Namespace):
     return rgb, labels, None
 
 
+def _parse_model_size(text: str, flag: str = "--size") -> tuple[int, int]:
+    """(height, width) from WxH or one side."""
+    from t4t_ar.model.trans4trans import check_input_size
+
+    width, _, height = text.lower().partition("x")
+    height = height or width
+    if not (width.isdigit() and height.isdigit()):
+        raise UserError(f"{flag} {text}: expected WIDTHxHEIGHT or one side, e.g. 512 or 256x192")
+    try:
+        check_input_size(int(height), int(width))
+    except ValueError as error:
+        raise UserError(f"{flag} {text}: {error}") from None
+    return int(height), int(width)
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    import dataclasses
+
+    from t4t_ar.train.config import load_config
+    from t4t_ar.train.engine import distributed_from_environment, train
+
+    overrides = {"iterations": args.iterations, "epochs": args.epochs, "batch_size": args.batch_size,
+                 "lr": args.lr, "workers": args.workers,
+                 "size": list(_parse_model_size(args.size)) if args.size else None,
+                 "init": ("" if args.init.lower() == "none" else args.init) if args.init else None}
+    for flag, value, least in (("--iterations", args.iterations, 1), ("--epochs", args.epochs, 1),
+                               ("--batch-size", args.batch_size, 1), ("--workers", args.workers, 0)):
+        if value is not None and value < least:
+            raise UserError(f"{flag} {value} must be at least {least}")
+    config = load_config(args.config, overrides)
+    roots = {"trans10k": args.trans10k, "stanford2d3d": args.stanford2d3d}
+    config = dataclasses.replace(config, **{
+        role: tuple(dataclasses.replace(entry, root=roots[entry.kind]) if roots.get(entry.kind) else entry
+                    for entry in getattr(config, role)) for role in ("train", "val")})
+    output = Path(args.output) if args.output else Path("runs") / config.name
+    result = train(config, output, resume=args.resume, device=args.device)
+    if not distributed_from_environment().is_main:
+        return
+    print(f"wrote {result.checkpoint} after {result.iteration} iterations; {result.images_per_s:.1f} images/s "
+          f"in training steps")
+    if result.replicas_in_sync is not None:
+        print(f"  replicas in sync: {'yes' if result.replicas_in_sync else 'NO'}")
+    for head, scores in result.metrics.get("validation", {}).items():
+        print(f"  validation {head}: mIoU {100 * scores['mIoU']:.2f}%, pixAcc {100 * scores['pixAcc']:.2f}%")
+    print(f"  log {output / 'log.csv'}, curves {output / 'curves.png'}")
+
+
+def cmd_eval(args: argparse.Namespace) -> None:
+    import time
+
+    from t4t_ar.model.weights import describe_weights, input_size, load_model
+    from t4t_ar.train.evaluate import evaluate, summarise
+
+    model, meta = load_model(args.weights, args.variant, args.heads)
+    size = _parse_model_size(args.size) if args.size else input_size(meta)
+    if args.batch_size < 1:
+        raise UserError(f"--batch-size {args.batch_size} must be at least 1")
+    dataset, what = _eval_dataset(args)
+    heads = [head for head in model.head_names if head in dataset.heads]
+    if not heads:
+        raise UserError(f"the weights have heads {', '.join(model.head_names)}, but {what} labels "
+                        f"{', '.join(dataset.heads)}")
+    print(f"evaluating {describe_weights(Path(args.weights) if args.weights else _demo_path(), meta)} on {what} "
+          f"({len(dataset)} image{'s' if len(dataset) != 1 else ''}) at {size[1]}x{size[0]}", file=sys.stderr)
+    began = time.perf_counter()
+    results = summarise(evaluate(model, dataset, heads, size, batch_size=args.batch_size, progress=not args.json))
+    seconds = time.perf_counter() - began
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return
+    for head, scores in results.items():
+        print(f"{head} head: mIoU {100 * scores['mIoU']:.2f}%, pixAcc {100 * scores['pixAcc']:.2f}% "
+              f"({len(scores['per_class'])} classes present)")
+        for name, iou in scores["per_class"].items():
+            print(f"  {name:<12} {100 * iou:6.2f}")
+    print(f"{len(dataset) / seconds:.1f} images/s", file=sys.stderr)
+
+
+def _demo_path() -> Path:
+    from t4t_ar.model.weights import DEMO_WEIGHTS
+
+    return DEMO_WEIGHTS
+
+
+def _eval_dataset(args: argparse.Namespace):
+    """The dataset `t4t-ar eval` scores and a few words naming it."""
+    from t4t_ar.sources.synthetic import SCENES
+    from t4t_ar.train.datasets import RenderedSynthetic, open_dataset
+    from t4t_ar.train.synthetic_data import HELD_OUT_SEED, plan_views
+
+    if args.dataset != "synthetic":
+        if not args.root:
+            raise UserError(f"--dataset {args.dataset} needs --root, the dataset's folder")
+        split = args.split or "test"
+        return open_dataset(args.dataset, args.root, split), f"{args.dataset} {split} ({args.root})"
+    if args.root:
+        return open_dataset("synthetic", args.root, "test"), f"the synthetic cache {args.root}"
+    if args.scene != "all" and args.scene not in SCENES:
+        raise UserError(f"--scene {args.scene}: unknown; choose all or one of {', '.join(SCENES)}")
+    seed = HELD_OUT_SEED if args.seed is None else args.seed
+    if seed < HELD_OUT_SEED:
+        print(f"t4t-ar: warning: seeds below {HELD_OUT_SEED} may have been used in training", file=sys.stderr)
+    scenes = {name: 1.0 for name in SCENES} if args.scene == "all" else {args.scene: 1.0}
+    views = plan_views(scenes, args.walks, args.frames, seed)
+    return RenderedSynthetic(views), f"synthetic {args.scene} (seeds {seed}-{seed + args.walks - 1})"
+
+
 def cmd_default(_args: argparse.Namespace) -> None:
     """The main job on its embedded default: for now, the default model's figures."""
     args = build_parser().parse_args(["model", "info"])
@@ -363,6 +501,8 @@ COMMANDS = {
     ("record", None): cmd_record,
     ("synth", None): cmd_synth,
     ("info", None): cmd_info,
+    ("train", None): cmd_train,
+    ("eval", None): cmd_eval,
     ("palette", "list"): cmd_palette_list,
     ("palette", "check"): cmd_palette_check,
     ("palette", "preview"): cmd_palette_preview,
@@ -384,8 +524,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{error.filename}: " if error.filename else ""
         print(f"t4t-ar: error: {where}{error.strerror or error}", file=sys.stderr)
         return USER_ERROR
-    except KeyboardInterrupt:
-        print("t4t-ar: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as interruption:
+        print(f"t4t-ar: interrupted{f'; {interruption}' if str(interruption) else ''}", file=sys.stderr)
         return 130
     return status or 0
 

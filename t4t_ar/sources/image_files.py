@@ -25,6 +25,8 @@ def read_labels(path: Path, shape: tuple[int, int], colour: Path, classes: int |
     if not path.is_file():
         raise SourceError(f"{path}: missing")
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is not None and image.ndim == 3:
+        image = _palette_indices(path, image)
     if image is None or image.ndim != 2 or image.dtype != np.uint8:
         raise SourceError(f"{path}: labels must be an 8-bit single-channel PNG of class indices")
     if image.shape != shape:
@@ -32,3 +34,11 @@ def read_labels(path: Path, shape: tuple[int, int], colour: Path, classes: int |
     if classes is not None and image.max() >= classes:
         raise SourceError(f"{path}: holds class {image.max()}, but its head has {classes} classes")
     return image
+
+
+def _palette_indices(path: Path, image: np.ndarray) -> np.ndarray:
+    """The indices of a palette PNG (as Trans10K and Segmentron write masks), which OpenCV expands to colour."""
+    from PIL import Image
+
+    with Image.open(path) as opened:
+        return np.array(opened) if opened.mode == "P" else image

@@ -1,0 +1,60 @@
+"""Which weights a command uses: a file the user names, else the demo weights bundled with the package."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from t4t_ar.model.checkpoint import PROJECT_FORMAT, load_checkpoint, read_checkpoint
+from t4t_ar.model.trans4trans import Trans4Trans, build_model
+
+WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
+DEMO_WEIGHTS = WEIGHTS_DIR / "trans4trans-tiny-dual-synthetic-demo.pt"
+DEMO_LABEL = "demo weights trained on synthetic scenes"
+DEFAULT_INPUT_SIZE = (512, 512)
+
+
+class NoWeightsError(ValueError):
+    """Neither `--weights` nor bundled weights: the message names both ways out."""
+
+
+def default_weights() -> Path:
+    """The bundled demo checkpoint; NoWeightsError when this installation has none."""
+    if not DEMO_WEIGHTS.is_file():
+        raise NoWeightsError(f"no weights: pass --weights CHECKPOINT, or train the demo weights into "
+                             f"{DEMO_WEIGHTS} with `t4t-ar train synthetic-demo`")
+    return DEMO_WEIGHTS
+
+
+def checkpoint_meta(path: str | Path) -> dict[str, Any]:
+    """The metadata of a t4t-ar checkpoint (variant, heads, training ...); empty for other layouts."""
+    raw = read_checkpoint(path)
+    if isinstance(raw, Mapping) and raw.get("format") == PROJECT_FORMAT:
+        return dict(raw.get("meta", {}))
+    return {}
+
+
+def load_model(weights: str | Path | None = None, variant: str = "tiny", heads: str = "dual",
+               embed_dim: int = 64) -> tuple[Trans4Trans, dict[str, Any]]:
+    """The model of `weights` (default: the bundled demo weights) in eval mode, and its metadata.
+
+    A t4t-ar checkpoint says its own variant, heads and embedding; other layouts are built from the arguments.
+    """
+    path = Path(weights) if weights else default_weights()
+    meta = checkpoint_meta(path)
+    model = build_model(meta.get("variant", variant), meta.get("heads", heads), meta.get("embed_dim", embed_dim))
+    load_checkpoint(model, path)
+    return model.eval(), meta
+
+
+def input_size(meta: Mapping[str, Any]) -> tuple[int, int]:
+    """The (height, width) a checkpoint was trained at; the paper's 512x512 when it does not say."""
+    size = meta.get("training", {}).get("input_size")
+    return (int(size[0]), int(size[1])) if size else DEFAULT_INPUT_SIZE
+
+
+def describe_weights(path: Path, meta: Mapping[str, Any]) -> str:
+    """One line naming the weights, flagging demo weights as such."""
+    demo = f" ({DEMO_LABEL})" if meta.get("training", {}).get("demo") else ""
+    return f"{path}{demo}"

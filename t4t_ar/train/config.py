@@ -1,0 +1,184 @@
+"""Training configurations: TOML files, the bundled ones found by name (`t4t-ar train NAME`).
+
+The defaults are the paper's recipe (SPEC.md): AdamW, lr 1e-4, eps 1e-8, weight decay 1e-4, poly decay 0.9,
+decoder at 10x the encoder's rate, 512x512 inputs, horizontal flip, batch 4 per process, 100 epochs.
+A dataset entry (`[[train]]`, `[[val]]`) names its kind and root; a synthetic entry instead says which walks to
+render, and its images are cached under the run's output folder on first use.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from t4t_ar.model.trans4trans import VARIANTS, check_input_size, resolve_heads
+from t4t_ar.train.datasets import DATASET_KINDS, STANFORD_FOLDS, TRANS10K_SPLITS
+from t4t_ar.train.synthetic_data import HELD_OUT_SEED
+
+CONFIG_DIR = Path(__file__).parent / "configs"
+
+
+class ConfigError(ValueError):
+    """A training configuration that cannot be used; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """One dataset of a run: `kind` trans10k / stanford2d3d with `root` and `split`, or synthetic walks."""
+
+    kind: str
+    root: str = ""
+    split: str = "train"
+    scenes: dict[str, float] = field(default_factory=dict)
+    walks: int = 0
+    frames_per_walk: int = 4
+    first_seed: int = 0
+    width: int = 320
+    height: int = 240
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run needs; see the module docstring for the defaults' origin."""
+
+    name: str
+    description: str = ""
+    variant: str = "tiny"
+    heads: str = "dual"
+    embed_dim: int = 64
+    size: tuple[int, int] = (512, 512)
+    init: str = ""
+    batch_size: int = 4
+    epochs: int = 100
+    iterations: int = 0
+    lr: float = 1e-4
+    eps: float = 1e-8
+    weight_decay: float = 1e-4
+    poly_power: float = 0.9
+    decoder_lr_multiplier: float = 10.0
+    warmup_iterations: int = 0
+    flip: bool = True
+    colour_jitter: float = 0.0
+    workers: int = 2
+    seed: int = 0
+    log_every: int = 10
+    eval_every: int = 0
+    checkpoint_every: int = 500
+    demo: bool = False
+    train: tuple[DatasetConfig, ...] = ()
+    val: tuple[DatasetConfig, ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        """Plain values (for checkpoints and logs)."""
+        return asdict(self)
+
+
+def bundled_configs() -> list[str]:
+    """The names of the configurations shipped with the package."""
+    return sorted(path.stem for path in CONFIG_DIR.glob("*.toml"))
+
+
+def find_config(name_or_path: str) -> Path:
+    """A bundled configuration by name, or a TOML file by path."""
+    path = Path(name_or_path)
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ConfigError(f"{path}: no such training configuration")
+        return path
+    bundled = CONFIG_DIR / f"{name_or_path}.toml"
+    if not bundled.is_file():
+        raise ConfigError(f"unknown training configuration {name_or_path!r}; bundled: {', '.join(bundled_configs())}")
+    return bundled
+
+
+def load_config(name_or_path: str, overrides: dict[str, Any] | None = None) -> TrainConfig:
+    """Read and check a configuration; `overrides` replace top-level fields (e.g. from the command line)."""
+    path = find_config(name_or_path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    raw.setdefault("name", path.stem)
+    raw.update({key: value for key, value in (overrides or {}).items() if value is not None})
+    return config_from_dict(raw, path)
+
+
+def config_from_dict(raw: dict[str, Any], path: Path | str = "<config>") -> TrainConfig:
+    """A checked `TrainConfig` from plain values; `path` names the source in errors."""
+    known = {item.name: item for item in fields(TrainConfig)}
+    unknown = [key for key in raw if key not in known]
+    if unknown:
+        raise ConfigError(f"{path}: unknown fields {', '.join(unknown)}")
+    values = dict(raw)
+    for key in ("train", "val"):
+        values[key] = tuple(_dataset(entry, path, key) for entry in raw.get(key, ()))
+    if "size" in values:
+        size = values["size"]
+        values["size"] = (size, size) if isinstance(size, int) else tuple(size)
+    for key, value in values.items():
+        default = known[key].default
+        if isinstance(default, (int, float)) and not isinstance(default, bool) and not _is_number(value, default):
+            kind = "an integer" if isinstance(default, int) else "a number"
+            raise ConfigError(f"{path}: {key} must be {kind}, got {value!r}")
+    config = TrainConfig(**values)
+    _check(config, path)
+    return config
+
+
+def _is_number(value: Any, default: Any) -> bool:
+    if isinstance(value, bool):
+        return False
+    return isinstance(value, int) if isinstance(default, int) else isinstance(value, (int, float))
+
+
+def _dataset(entry: Any, path: Path | str, key: str) -> DatasetConfig:
+    if isinstance(entry, DatasetConfig):
+        return entry
+    if not isinstance(entry, dict):
+        raise ConfigError(f"{path}: each [[{key}]] entry must be a table")
+    known = {item.name for item in fields(DatasetConfig)}
+    unknown = [name for name in entry if name not in known]
+    if unknown:
+        raise ConfigError(f"{path}: [[{key}]] has unknown fields {', '.join(unknown)}")
+    if entry.get("kind") not in DATASET_KINDS:
+        raise ConfigError(f"{path}: [[{key}]] kind must be one of {', '.join(DATASET_KINDS)}, got {entry.get('kind')!r}")
+    return DatasetConfig(**entry)
+
+
+def _check(config: TrainConfig, path: Path | str) -> None:
+    problems = []
+    if config.variant not in VARIANTS:
+        problems.append(f"variant must be one of {', '.join(VARIANTS)}")
+    try:
+        resolve_heads(config.heads)
+        check_input_size(*config.size)
+    except ValueError as error:
+        problems.append(str(error))
+    for key in ("batch_size", "embed_dim"):
+        if getattr(config, key) < 1:
+            problems.append(f"{key} must be at least 1")
+    if config.epochs < 1 and config.iterations < 1:
+        problems.append("epochs or iterations must be at least 1")
+    if not config.lr > 0 or config.weight_decay < 0 or config.eps <= 0:
+        problems.append("lr and eps must be positive and weight_decay not negative")
+    if not config.train:
+        problems.append("needs at least one [[train]] dataset")
+    for role, entries in (("train", config.train), ("val", config.val)):
+        for entry in entries:
+            problems.extend(f"[[{role}]] {problem}" for problem in _dataset_problems(entry, role))
+    if problems:
+        raise ConfigError(f"{path}: {'; '.join(problems)}")
+
+
+def _dataset_problems(entry: DatasetConfig, role: str) -> list[str]:
+    if entry.kind == "synthetic":
+        problems = [] if entry.walks >= 1 and entry.scenes else ["synthetic needs scenes and walks"]
+        if role == "train" and entry.first_seed + entry.walks > HELD_OUT_SEED:
+            problems.append(f"synthetic training seeds must stay below {HELD_OUT_SEED} (held out for evaluation)")
+        return problems
+    splits = TRANS10K_SPLITS if entry.kind == "trans10k" else tuple(STANFORD_FOLDS[1])
+    if entry.split not in splits:
+        return [f"{entry.kind} split must be one of {', '.join(splits)}"]
+    return [] if entry.root else [f"{entry.kind} needs a root folder"]

@@ -1,0 +1,444 @@
+"""The training loop: the paper's recipe, joint dual-head training, resume, checkpoints, logs, DDP via torchrun.
+
+Each image supervises only the heads its dataset labels (the others see `IGNORE_INDEX`), so a dual-head model
+learns Trans10K-v2 and Stanford2D3D together as the paper's did. Started by `torchrun`, the loop runs
+DistributedDataParallel (gloo on CPU, nccl on GPU) with a distributed sampler per epoch; only rank 0 writes.
+An output folder holds `model.pt` (this project's checkpoint format, with config and metrics), `last.pt` (what
+`--resume` continues from; Ctrl-C finishes the iteration at hand and writes it), `log.csv` (loss per head, learning rate, images/s, validation mIoU) and
+`curves.png`.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+import torch.distributed as dist
+import torch.nn.functional as F
+from torch.utils.data import ConcatDataset, DataLoader, Dataset, DistributedSampler
+from tqdm import tqdm
+
+from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
+from t4t_ar.model.trans4trans import Trans4Trans
+from t4t_ar.train.config import DatasetConfig, TrainConfig, config_from_dict
+from t4t_ar.train.datasets import IGNORE_INDEX, SegmentationSamples, SyntheticDataset, open_dataset
+from t4t_ar.train.evaluate import evaluate, summarise
+from t4t_ar.train.synthetic_data import MANIFEST, plan_views, read_manifest, write_cache
+
+STATE_FORMAT = "t4t-ar training state"
+LOG_FIELDS = ("iteration", "epoch", "lr", "loss", "loss_transparent", "loss_general", "images_per_s", "elapsed_s",
+              "val_mIoU_transparent", "val_mIoU_general")
+
+
+class TrainingError(ValueError):
+    """A run that cannot start or continue (e.g. `--resume` without a state); names the file."""
+
+
+@dataclass(frozen=True)
+class Distributed:
+    """This process's place in a torchrun job (rank 0 of 1 when run alone)."""
+
+    rank: int = 0
+    world_size: int = 1
+    local_rank: int = 0
+
+    @property
+    def is_main(self) -> bool:
+        """Whether this process writes files and shows progress."""
+        return self.rank == 0
+
+
+@dataclass
+class TrainResult:
+    """What a run produced: its checkpoint, the last iteration, throughput and validation metrics."""
+
+    checkpoint: Path | None
+    iteration: int
+    images_per_s: float
+    metrics: dict[str, Any] = field(default_factory=dict)
+    replicas_in_sync: bool | None = None
+
+
+def distributed_from_environment() -> Distributed:
+    """Rank and world size as torchrun sets them (RANK, WORLD_SIZE, LOCAL_RANK)."""
+    return Distributed(int(os.environ.get("RANK", 0)), int(os.environ.get("WORLD_SIZE", 1)),
+                       int(os.environ.get("LOCAL_RANK", 0)))
+
+
+def pick_device(requested: str, job: Distributed) -> torch.device:
+    """`auto` is the GPU of this local rank when there is one, else the CPU."""
+    if requested == "auto":
+        requested = "cuda" if torch.cuda.is_available() else "cpu"
+    if requested == "cuda":
+        if not torch.cuda.is_available():
+            raise TrainingError("--device cuda was asked for, but torch sees no GPU")
+        return torch.device("cuda", job.local_rank)
+    return torch.device("cpu")
+
+
+@contextmanager
+def process_group(job: Distributed, device: torch.device) -> Iterator[None]:
+    """Join the torchrun job for the duration (nothing to do when run alone)."""
+    if job.world_size == 1:
+        yield
+        return
+    if device.type == "cuda":
+        torch.cuda.set_device(device)
+    else:
+        local = int(os.environ.get("LOCAL_WORLD_SIZE", job.world_size))
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // local))  # processes share the cores
+    dist.init_process_group("nccl" if device.type == "cuda" else "gloo", rank=job.rank, world_size=job.world_size)
+    try:
+        yield
+    finally:
+        dist.destroy_process_group()
+
+
+def _barrier(job: Distributed) -> None:
+    if job.world_size > 1:
+        dist.barrier()
+
+
+def open_datasets(entries: tuple[DatasetConfig, ...], output: Path, role: str, job: Distributed) -> list[Dataset]:
+    """The datasets of `entries`; synthetic ones are rendered into their cache first (by rank 0)."""
+    datasets = []
+    for number, entry in enumerate(entries):
+        if entry.kind == "synthetic":
+            folder = Path(entry.root) if entry.root else output / "data" / f"{role}-{number}"
+            if job.is_main:
+                _ensure_synthetic_cache(entry, folder)
+            _barrier(job)
+            datasets.append(SyntheticDataset(folder))
+        else:
+            datasets.append(open_dataset(entry.kind, entry.root, entry.split))
+    return datasets
+
+
+def _ensure_synthetic_cache(entry: DatasetConfig, folder: Path) -> None:
+    views = plan_views(entry.scenes, entry.walks, entry.frames_per_walk, entry.first_seed)
+    if (folder / MANIFEST).is_file():
+        manifest = read_manifest(folder)
+        planned = [view.__dict__ for view in views]
+        if manifest["views"] != planned or (manifest["width"], manifest["height"]) != (entry.width, entry.height):
+            raise TrainingError(f"{folder}: a synthetic cache of other walks or another size; remove it or "
+                                f"point root elsewhere")
+        return
+    write_cache(folder, views, entry.width, entry.height)
+
+
+def make_optimizer(model: Trans4Trans, config: TrainConfig) -> torch.optim.AdamW:
+    """AdamW with the encoder at `lr` and the decoders at `lr * decoder_lr_multiplier`."""
+    groups = [
+        {"params": list(model.encoder.parameters()), "lr": config.lr, "base_lr": config.lr},
+        {"params": list(model.heads.parameters()), "lr": config.lr * config.decoder_lr_multiplier,
+         "base_lr": config.lr * config.decoder_lr_multiplier},
+    ]
+    return torch.optim.AdamW(groups, lr=config.lr, eps=config.eps, weight_decay=config.weight_decay)
+
+
+def learning_rate_factor(config: TrainConfig, iteration: int, total: int) -> float:
+    """Poly decay (1 - t/T)^power, after a linear warm-up of `warmup_iterations` when the config has one."""
+    poly = (1.0 - min(iteration, total) / total) ** config.poly_power
+    if iteration < config.warmup_iterations:
+        return poly * (iteration + 1) / config.warmup_iterations
+    return poly
+
+
+def segmentation_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Cross-entropy per head, the mean over that head's labelled pixels (zero, still in the graph, if none)."""
+    losses = {}
+    for head, logits in outputs.items():
+        target = targets[head]
+        total = F.cross_entropy(logits, target, ignore_index=IGNORE_INDEX, reduction="sum")
+        losses[head] = total / (target != IGNORE_INDEX).sum().clamp(min=1)
+    return losses
+
+
+def train(config: TrainConfig, output: str | Path, resume: bool = False, device: str = "auto",
+          progress: bool = True) -> TrainResult:
+    """Run `config`, writing into `output`; `resume` continues from `output/last.pt`."""
+    job = distributed_from_environment()
+    target = pick_device(device, job)
+    output = Path(output)
+    with process_group(job, target):
+        return _Run(config, output, job, target, progress).run(resume)
+
+
+class _Run:
+    """One training run's state: model, optimizer, data and log."""
+
+    def __init__(self, config: TrainConfig, output: Path, job: Distributed, device: torch.device,
+                 progress: bool) -> None:
+        self.config, self.output, self.job, self.device = config, output, job, device
+        self.progress = progress and job.is_main
+        torch.manual_seed(config.seed)
+        self.model = build_model(config.variant, config.heads, config.embed_dim)
+        if config.init:
+            if not Path(config.init).is_file():
+                raise TrainingError(
+                    f"{config.init}: the ImageNet PVT-{config.variant} weights this config starts from are not "
+                    f"there; pass --init FILE, or --init none to train from scratch")
+            load_checkpoint(self.model, config.init)
+        self.model.to(device)
+        self.heads = self.model.head_names
+        self.optimizer = make_optimizer(self.model, config)
+        train_sets = open_datasets(config.train, output, "train", job)
+        self.val_sets = open_datasets(config.val, output, "val", job)
+        if job.is_main:
+            output.mkdir(parents=True, exist_ok=True)
+        self.samples = ConcatDataset([
+            SegmentationSamples(dataset, self.heads, config.size, train=True, colour_jitter=config.colour_jitter,
+                                seed=config.seed, flip=config.flip) for dataset in train_sets])
+        self.batches_per_epoch = len(self.samples) // (config.batch_size * job.world_size)
+        if self.batches_per_epoch < 1:
+            raise TrainingError(f"{len(self.samples)} training images are fewer than one batch of "
+                                f"{config.batch_size} on each of {job.world_size} processes")
+        self.total = config.iterations or config.epochs * self.batches_per_epoch
+        self.iteration = 0
+        self.log: list[dict[str, Any]] = []
+        self.metrics: dict[str, Any] = {}
+        self.parallel = self._wrap()
+
+    def _wrap(self) -> torch.nn.Module:
+        if self.job.world_size == 1:
+            return self.model
+        ids = [self.device.index] if self.device.type == "cuda" else None
+        return torch.nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
+
+    def run(self, resume: bool) -> TrainResult:
+        if resume:
+            self._restore()
+        step_seconds, images = 0.0, 0
+        bar = tqdm(total=self.total, initial=self.iteration, desc=f"training {self.config.name}", unit="it",
+                   disable=not self.progress)
+        window: list[dict[str, float]] = []
+        window_start = time.perf_counter()
+        with _interrupt_between_iterations() as interrupted:
+            while self.iteration < self.total and not self._all_agree(interrupted()):
+                for batch, targets in self._epoch_batches():
+                    began = time.perf_counter()
+                    window.append(self._step(batch, targets))
+                    step_seconds += time.perf_counter() - began
+                    images += len(batch) * self.job.world_size
+                    self.iteration += 1
+                    bar.update(1)
+                    if self._logs_now():
+                        row = self._log_row(window, time.perf_counter() - window_start)
+                        bar.set_postfix(loss=f"{row['loss']:.3f}", lr=f"{row['lr']:.2e}",
+                                        img_s=f"{row['images_per_s']:.1f}")
+                        window, window_start = [], time.perf_counter()
+                    if self.iteration % self.config.checkpoint_every == 0 and self.iteration < self.total:
+                        self._checkpoint()
+                    if self.iteration >= self.total or self._all_agree(interrupted()):
+                        break
+        bar.close()
+        if self.iteration < self.total:
+            self._checkpoint()
+            raise KeyboardInterrupt(f"stopped after iteration {self.iteration} of {self.total}; "
+                                    f"{self.output / 'last.pt'} continues it with --resume")
+        in_sync = self._replicas_in_sync()
+        checkpoint = self._checkpoint(final=True, in_sync=in_sync)
+        return TrainResult(checkpoint, self.iteration, images / step_seconds if step_seconds > 0 else 0.0,
+                           self.metrics, in_sync)
+
+    def _all_agree(self, stop: bool) -> bool:
+        """Whether any process was asked to stop (every process must leave at the same iteration)."""
+        if self.job.world_size == 1:
+            return stop
+        flag = torch.tensor([1.0 if stop else 0.0], device=self.device)
+        dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+        return bool(flag.item())
+
+    def _logs_now(self) -> bool:
+        every = [self.config.log_every] + ([self.config.eval_every] if self.config.eval_every else [])
+        return self.iteration == self.total or any(self.iteration % step == 0 for step in every)
+
+    def _epoch_batches(self) -> Iterator[tuple[torch.Tensor, dict[str, torch.Tensor]]]:
+        """The rest of the current epoch's batches (the whole epoch unless resuming mid-way)."""
+        epoch, done = divmod(self.iteration, self.batches_per_epoch)
+        sampler = DistributedSampler(self.samples, num_replicas=self.job.world_size, rank=self.job.rank,
+                                     shuffle=True, seed=self.config.seed, drop_last=True)
+        sampler.set_epoch(epoch)
+        for part in self.samples.datasets:
+            part.epoch = epoch
+        indices = list(sampler)[done * self.config.batch_size:]
+        # The loader gets its own generator: drawing worker seeds from the global one would make a resumed
+        # run's drop-path noise differ from an uninterrupted run's.
+        loader = DataLoader(self.samples, batch_size=self.config.batch_size, sampler=indices, drop_last=True,
+                            num_workers=self.config.workers, worker_init_fn=_ignore_interrupts,
+                            generator=torch.Generator().manual_seed(self.config.seed + epoch))
+        yield from loader
+
+    def _step(self, images: torch.Tensor, targets: dict[str, torch.Tensor]) -> dict[str, float]:
+        factor = learning_rate_factor(self.config, self.iteration, self.total)
+        for group in self.optimizer.param_groups:
+            group["lr"] = group["base_lr"] * factor
+        outputs = self.parallel(images.to(self.device))
+        losses = segmentation_loss(outputs, {head: target.to(self.device) for head, target in targets.items()})
+        loss = sum(losses.values())
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.optimizer.step()
+        return {"loss": float(loss.detach()), **{f"loss_{head}": float(value.detach()) for head, value in losses.items()},
+                "lr": self.optimizer.param_groups[0]["lr"], "images": len(images)}
+
+    def _log_row(self, window: list[dict[str, float]], seconds: float) -> dict[str, Any]:
+        row: dict[str, Any] = {"iteration": self.iteration, "epoch": self.iteration / self.batches_per_epoch,
+                               "lr": window[-1]["lr"]}
+        for key in ("loss", *(f"loss_{head}" for head in self.heads)):
+            row[key] = sum(entry[key] for entry in window) / len(window)
+        images = sum(entry["images"] for entry in window) * self.job.world_size
+        row["images_per_s"] = images / seconds if seconds > 0 else 0.0
+        row["elapsed_s"] = seconds
+        if self.config.eval_every and self.iteration % self.config.eval_every == 0 and self.val_sets:
+            for head, result in self._validate().items():
+                row[f"val_mIoU_{head}"] = result["mIoU"]
+        self.log.append(row)
+        if self.job.is_main:
+            write_log(self.output / "log.csv", self.log)
+        return row
+
+    def _validate(self) -> dict[str, Any]:
+        """Validation metrics per head (computed by rank 0; the others wait)."""
+        results: dict[str, Any] = {}
+        if self.job.is_main:
+            matrices: dict[str, Any] = {}
+            for dataset in self.val_sets:
+                for head, matrix in evaluate(self.model, dataset, self.heads, self.config.size, self.device,
+                                             progress=False).items():
+                    if head in matrices:
+                        matrices[head].merge(matrix)
+                    else:
+                        matrices[head] = matrix
+            results = summarise(matrices)
+            self.metrics = {"validation": results, "iteration": self.iteration}
+        _barrier(self.job)
+        return results
+
+    def _replicas_in_sync(self) -> bool | None:
+        """Whether every process holds the same weights (None when run alone)."""
+        if self.job.world_size == 1:
+            return None
+        checksum = torch.stack([p.detach().double().sum() for p in self.model.parameters()]).cpu()
+        gathered = [torch.zeros_like(checksum) for _ in range(self.job.world_size)]
+        dist.all_gather(gathered, checksum)
+        return all(torch.equal(checksum, other) for other in gathered)
+
+    def _checkpoint(self, final: bool = False, in_sync: bool | None = None) -> Path | None:
+        if final and self.val_sets and self.metrics.get("iteration") != self.iteration:
+            self._validate()
+        if not self.job.is_main:
+            return None
+        state = {"format": STATE_FORMAT, "iteration": self.iteration, "config": self.config.as_dict(),
+                 "model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
+                 "log": self.log, "metrics": self.metrics, "rng": torch.get_rng_state()}
+        partial = self.output / "last.pt.partial"
+        torch.save(state, partial)
+        partial.replace(self.output / "last.pt")
+        training = {"config": self.config.as_dict(), "iteration": self.iteration, "total_iterations": self.total,
+                    "world_size": self.job.world_size, "metrics": self.metrics, "input_size": list(self.config.size),
+                    "demo": self.config.demo, "replicas_in_sync": in_sync}
+        path = save_checkpoint(self.model, self.output / "model.pt", training)
+        write_log(self.output / "log.csv", self.log)
+        if self.log:
+            plot_curves(self.log, self.output / "curves.png", self.config.name)
+        return path
+
+    def _restore(self) -> None:
+        path = self.output / "last.pt"
+        if not path.is_file():
+            raise TrainingError(f"{path}: nothing to resume from (no training state in {self.output})")
+        state = torch.load(path, map_location=self.device, weights_only=True)
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+            raise TrainingError(f"{path}: not a t4t-ar training state")
+        saved = config_from_dict(state["config"], path)
+        if (saved.variant, saved.heads, saved.embed_dim) != (self.config.variant, self.config.heads,
+                                                             self.config.embed_dim):
+            raise TrainingError(f"{path}: was trained as {saved.variant} {saved.heads}, not as this config's model")
+        self.model.load_state_dict(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.iteration, self.log, self.metrics = state["iteration"], list(state["log"]), dict(state["metrics"])
+        torch.set_rng_state(state["rng"].cpu())
+
+
+def _ignore_interrupts(_worker: int) -> None:
+    """Data workers leave Ctrl-C to the training process, which stops between iterations."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def _interrupt_between_iterations() -> Iterator[Callable[[], bool]]:
+    """Ctrl-C asks the loop to stop after the current iteration, so that last.pt is consistent; a second
+    Ctrl-C stops at once."""
+    requested: list[bool] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+
+    def ask(_signum: int, _frame: Any) -> None:
+        if requested:
+            raise KeyboardInterrupt
+        requested.append(True)
+
+    previous = signal.signal(signal.SIGINT, ask)
+    try:
+        yield lambda: bool(requested)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def write_log(path: Path, rows: list[dict[str, Any]]) -> None:
+    """The log as CSV, one row per logged interval (validation columns empty where not evaluated)."""
+    partial = path.with_name(path.name + ".partial")
+    with partial.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=LOG_FIELDS, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({key: (f"{value:.6g}" if isinstance(value, float) else value) for key, value in row.items()})
+    partial.replace(path)
+
+
+def plot_curves(rows: list[dict[str, Any]], path: Path, title: str) -> Path:
+    """A PNG of the loss per head and the learning rate, and validation mIoU where evaluated."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    iterations = [row["iteration"] for row in rows]
+    figure, (losses, scores) = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    for key in ("loss", "loss_transparent", "loss_general"):
+        if key in rows[0]:
+            losses.plot(iterations, [row[key] for row in rows], label=key.replace("_", " "))
+    losses.set_xlabel("iteration")
+    losses.set_ylabel("cross-entropy")
+    losses.set_yscale("log")
+    losses.legend(loc="upper right")
+    rate = losses.twinx()
+    rate.plot(iterations, [row["lr"] for row in rows], color="grey", linestyle=":", label="learning rate")
+    rate.set_ylabel("encoder learning rate")
+    for head in ("transparent", "general"):
+        points = [(row["iteration"], 100 * row[f"val_mIoU_{head}"]) for row in rows if f"val_mIoU_{head}" in row]
+        if points:
+            scores.plot(*zip(*points), marker="o", label=f"{head} head")
+    scores.set_xlabel("iteration")
+    scores.set_ylabel("validation mIoU (%)")
+    scores.set_ylim(0, 100)
+    scores.grid(alpha=0.3)
+    if scores.lines:
+        scores.legend(loc="lower right")
+    figure.suptitle(title)
+    figure.tight_layout()
+    figure.savefig(path)
+    plt.close(figure)
+    return path
+

@@ -1,0 +1,48 @@
+"""Scoring a model on a dataset: predictions at the model's input size, scored at the labels' own size."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch.utils.data import DataLoader, Dataset
+from tqdm import tqdm
+
+from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.train.datasets import SegmentationSamples
+from t4t_ar.train.metrics import ConfusionMatrix
+
+
+def _collate(batch: list) -> tuple[torch.Tensor, list[dict[str, torch.Tensor]]]:
+    return torch.stack([image for image, _ in batch]), [targets for _, targets in batch]
+
+
+@torch.no_grad()
+def evaluate(model: torch.nn.Module, dataset: Dataset, heads: Sequence[str], size: tuple[int, int],
+             device: str | torch.device = "cpu", batch_size: int = 4, workers: int = 0,
+             progress: bool = True) -> dict[str, ConfusionMatrix]:
+    """A confusion matrix per head of `heads` that `dataset` supervises, accumulated over all of it."""
+    supervised = [head for head in heads if head in getattr(dataset, "heads", heads)]
+    samples = SegmentationSamples(dataset, supervised, size, resize_labels=False)
+    loader = DataLoader(samples, batch_size=batch_size, num_workers=workers, collate_fn=_collate)
+    matrices = {head: ConfusionMatrix(HEAD_CLASSES[head]) for head in supervised}
+    was_training = model.training
+    model.eval()
+    try:
+        for images, targets in tqdm(loader, desc="evaluating", unit="batch", disable=not progress, leave=False):
+            outputs = model(images.to(device))
+            for index, target in enumerate(targets):
+                for head in supervised:
+                    logits = outputs[head][index : index + 1]
+                    logits = F.interpolate(logits, size=target[head].shape, mode="bilinear", align_corners=False)
+                    matrices[head].update(logits.argmax(1)[0].cpu().numpy(), target[head].numpy())
+    finally:
+        model.train(was_training)
+    return matrices
+
+
+def summarise(matrices: dict[str, ConfusionMatrix]) -> dict[str, Any]:
+    """`{head: {"pixAcc", "mIoU", "per_class"}}`."""
+    return {head: matrix.summary() for head, matrix in matrices.items()}

@@ -1,0 +1,146 @@
+"""`t4t-ar eval`: scores accumulated over a split, by head, as JSON; cache and on-the-fly rendering agree."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from cli_runner import assert_user_error, t4t_ar
+from dataset_fixtures import solid_rgb, write_png, write_rgb, write_stanford, write_trans10k
+from train_fixtures import CACHE_SPEC, write_config
+
+from t4t_ar.model import build_model, save_checkpoint
+from t4t_ar.model.weights import load_model
+from t4t_ar.train.config import load_config
+from t4t_ar.train.datasets import RenderedSynthetic
+from t4t_ar.train.engine import train
+from t4t_ar.train.evaluate import evaluate, summarise
+from t4t_ar.train.synthetic_data import plan_views
+
+GLASS_DOOR, WINDOW = 5, 4
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, synthetic_cache) -> Path:
+    """A dual-head checkpoint after two iterations on the synthetic cache."""
+    folder = tmp_path_factory.mktemp("eval-run")
+    config = load_config(str(write_config(folder / "c.toml", synthetic_cache, iterations=2, val=[])))
+    return train(config, folder / "run", progress=False).checkpoint
+
+
+def _always(tmp_path: Path, head: str, klass: int, heads: str = "dual") -> Path:
+    """A checkpoint whose `head` predicts class `klass` at every pixel."""
+    model = build_model("tiny", heads)
+    with torch.no_grad():
+        model.heads[head].pred.weight.zero_()
+        model.heads[head].pred.bias.fill_(-10.0)
+        model.heads[head].pred.bias[klass] = 10.0
+    return save_checkpoint(model, tmp_path / f"always-{klass}.pt", {"input_size": [64, 64]})
+
+
+def test_scores_are_accumulated_over_the_split_by_hand(tmp_path):
+    base = tmp_path / "Trans10K_cls12" / "test"
+    door_left = np.zeros((24, 32), np.uint8)
+    door_left[:, :16] = GLASS_DOOR
+    window_with_door_top = np.full((24, 32), WINDOW, np.uint8)
+    window_with_door_top[:8] = GLASS_DOOR
+    for name, mask in (("a", door_left), ("b", window_with_door_top)):
+        write_rgb(base / "images" / f"{name}.jpg", solid_rgb((90, 120, 150)))
+        write_png(base / "masks_12" / f"{name}_mask.png", mask)
+    result = t4t_ar("eval", "--weights", str(_always(tmp_path, "transparent", GLASS_DOOR)), "--dataset",
+                    "trans10k", "--root", str(tmp_path), "--json")
+    assert result.returncode == 0, result.stderr
+    scores = json.loads(result.stdout)
+    assert set(scores) == {"transparent"}  # Trans10K-v2 labels only the transparent head
+    # 1536 labelled pixels; 384 + 256 are glass door, all predicted glass door
+    assert scores["transparent"]["pixAcc"] == pytest.approx(640 / 1536)
+    assert scores["transparent"]["per_class"] == pytest.approx(
+        {"background": 0.0, "window": 0.0, "glass door": 640 / 1536})
+    assert scores["transparent"]["mIoU"] == pytest.approx(640 / 1536 / 3)
+
+
+def test_stanford_scores_only_the_general_head_and_ignores_unknown(tmp_path):
+    root = write_stanford(tmp_path / "stanford", {"5a": 1, "5b": 1})
+    result = t4t_ar("eval", "--weights", str(_always(tmp_path, "general", 8)), "--dataset", "stanford2d3d",
+                    "--root", str(root), "--json")
+    assert result.returncode == 0, result.stderr
+    scores = json.loads(result.stdout)
+    assert set(scores) == {"general"}
+    per_class = scores["general"]["per_class"]
+    assert "floor" in per_class and scores["general"]["mIoU"] == pytest.approx(np.mean(list(per_class.values())))
+
+
+def test_a_cache_and_the_same_views_rendered_now_score_alike(trained, synthetic_cache):
+    result = t4t_ar("eval", "--weights", str(trained), "--dataset", "synthetic", "--root", str(synthetic_cache),
+                    "--json")
+    assert result.returncode == 0, result.stderr
+    from_cache = json.loads(result.stdout)
+    assert set(from_cache) == {"transparent", "general"}
+    for head in from_cache.values():
+        assert 0.0 <= head["pixAcc"] <= 1.0
+        assert head["mIoU"] == pytest.approx(np.mean(list(head["per_class"].values())))
+    views = plan_views(CACHE_SPEC["scenes"], CACHE_SPEC["walks"], CACHE_SPEC["frames_per_walk"],
+                       CACHE_SPEC["first_seed"])
+    model, _ = load_model(trained)
+    rendered = summarise(evaluate(model, RenderedSynthetic(views, CACHE_SPEC["width"], CACHE_SPEC["height"]),
+                                  model.head_names, (64, 64), progress=False))
+    assert set(rendered) == set(from_cache)
+    for head, scores in rendered.items():
+        assert scores["per_class"] == pytest.approx(from_cache[head]["per_class"])
+        assert (scores["pixAcc"], scores["mIoU"]) == pytest.approx((from_cache[head]["pixAcc"], from_cache[head]["mIoU"]))
+
+
+def test_synthetic_walks_rendered_on_the_fly(trained):
+    result = t4t_ar("eval", "--weights", str(trained), "--dataset", "synthetic", "--scene", "corridor-glass-door",
+                    "--walks", "1", "--frames", "2")
+    assert result.returncode == 0, result.stderr
+    assert "transparent head: mIoU" in result.stdout and "glass door" in result.stdout
+    assert "(2 images)" in result.stderr and "seeds 1000000-1000000" in result.stderr
+
+
+@pytest.mark.parametrize(("arguments", "fragments"), [
+    (["--dataset", "trans10k"], ["needs --root"]),
+    (["--dataset", "trans10k", "--root", "{tmp}"], ["not a Trans10K-v2 root", "Trans10K_cls12/test/images"]),
+    (["--dataset", "stanford2d3d", "--root", "{tmp}"], ["semantic_labels.json"]),
+    (["--dataset", "synthetic", "--root", "{tmp}"], ["manifest.json"]),
+    (["--dataset", "synthetic", "--scene", "moon"], ["--scene moon", "corridor-glass-door"]),
+    (["--dataset", "synthetic", "--size", "100"], ["multiple of 32"]),
+])
+def test_mistakes_get_one_line(tmp_path, trained, arguments, fragments):
+    arguments = [argument.replace("{tmp}", str(tmp_path)) for argument in arguments]
+    assert_user_error(t4t_ar("eval", "--weights", str(trained), *arguments), *fragments)
+
+
+def test_labels_outside_the_class_range_name_the_file(tmp_path, trained):
+    base = write_trans10k(tmp_path, {"test": 1})
+    bad = np.full((24, 32), 12, np.uint8)
+    write_png(base / "test" / "masks_12" / "test_0_mask.png", bad)
+    result = t4t_ar("eval", "--weights", str(trained), "--dataset", "trans10k", "--root", str(tmp_path))
+    # found while scoring: the progress shown so far stays, the error is the last line
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert last.startswith("t4t-ar: error: ") and "test_0_mask.png" in last and "class 12" in last
+
+
+def test_weights_without_the_datasets_head(tmp_path):
+    write_trans10k(tmp_path, {"test": 1})
+    general_only = _always(tmp_path, "general", 8, heads="general")
+    assert_user_error(t4t_ar("eval", "--weights", str(general_only), "--dataset", "trans10k", "--root",
+                             str(tmp_path)), "heads general", "transparent")
+
+
+def test_without_weights_and_without_bundled_ones_both_ways_out_are_named(tmp_path, monkeypatch):
+    import t4t_ar.model.weights as weights
+
+    monkeypatch.setattr(weights, "DEMO_WEIGHTS", tmp_path / "none.pt")
+    with pytest.raises(weights.NoWeightsError) as caught:
+        weights.default_weights()
+    assert "--weights" in str(caught.value) and "t4t-ar train synthetic-demo" in str(caught.value)
+
+
+def test_a_missing_weights_file(tmp_path):
+    assert_user_error(t4t_ar("eval", "--weights", str(tmp_path / "w.pt"), "--dataset", "synthetic"), "w.pt")
+
