@@ -431,10 +431,11 @@ def cmd_train(args: argparse.Namespace) -> None:
 def cmd_eval(args: argparse.Namespace) -> None:
     import time
 
-    from t4t_ar.model.weights import describe_weights, input_size, load_model
+    from t4t_ar.model.weights import default_weights, describe_weights, input_size, load_model
     from t4t_ar.train.evaluate import evaluate, summarise
 
-    model, meta = load_model(args.weights, args.variant, args.heads)
+    weights = Path(args.weights) if args.weights else default_weights()
+    model, meta = load_model(weights, args.variant, args.heads)
     size = _parse_model_size(args.size) if args.size else input_size(meta)
     if args.batch_size < 1:
         raise UserError(f"--batch-size {args.batch_size} must be at least 1")
@@ -443,7 +444,7 @@ def cmd_eval(args: argparse.Namespace) -> None:
     if not heads:
         raise UserError(f"the weights have heads {', '.join(model.head_names)}, but {what} labels "
                         f"{', '.join(dataset.heads)}")
-    print(f"evaluating {describe_weights(Path(args.weights) if args.weights else _demo_path(), meta)} on {what} "
+    print(f"evaluating {describe_weights(weights, meta)} on {what} "
           f"({len(dataset)} image{'s' if len(dataset) != 1 else ''}) at {size[1]}x{size[0]}", file=sys.stderr)
     began = time.perf_counter()
     results = summarise(evaluate(model, dataset, heads, size, batch_size=args.batch_size, progress=not args.json))
@@ -457,12 +458,6 @@ def cmd_eval(args: argparse.Namespace) -> None:
         for name, iou in scores["per_class"].items():
             print(f"  {name:<12} {100 * iou:6.2f}")
     print(f"{len(dataset) / seconds:.1f} images/s", file=sys.stderr)
-
-
-def _demo_path() -> Path:
-    from t4t_ar.model.weights import DEMO_WEIGHTS
-
-    return DEMO_WEIGHTS
 
 
 def _eval_dataset(args: argparse.Namespace):

@@ -151,8 +151,10 @@ def _load_project(model: Trans4Trans, raw: Mapping[str, Any], path: Path) -> dic
     return meta
 
 
-def save_checkpoint(model: Trans4Trans, path: str | Path, training: Mapping[str, Any] | None = None) -> Path:
-    """Write the model in this project's format: state dict plus variant, heads, classes and training info."""
+def save_checkpoint(model: Trans4Trans, path: str | Path, training: Mapping[str, Any] | None = None,
+                    half: bool = False) -> Path:
+    """Write the model in this project's format: state dict plus variant, heads, classes and training info;
+    `half` stores the weights as float16 (half the size; they load back into a float32 model)."""
     path = Path(path)
     meta = {
         "variant": model.variant,
@@ -165,7 +167,8 @@ def save_checkpoint(model: Trans4Trans, path: str | Path, training: Mapping[str,
         "format": PROJECT_FORMAT,
         "version": PROJECT_FORMAT_VERSION,
         "meta": meta,
-        "state_dict": model.state_dict(),
+        "state_dict": {key: value.half() if half and value.is_floating_point() else value
+                       for key, value in model.state_dict().items()},
     }
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(path.name + ".partial")

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from t4t_ar.model.trans4trans import VARIANTS, check_input_size, resolve_heads
+from t4t_ar.train.class_weights import WEIGHTINGS
 from t4t_ar.train.datasets import DATASET_KINDS, STANFORD_FOLDS, TRANS10K_SPLITS
 from t4t_ar.train.synthetic_data import HELD_OUT_SEED
 
@@ -26,7 +27,8 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class DatasetConfig:
-    """One dataset of a run: `kind` trans10k / stanford2d3d with `root` and `split`, or synthetic walks."""
+    """One dataset of a run: `kind` trans10k / stanford2d3d with `root` and `split`, or synthetic walks
+    (cached in `root`, by default under the run folder, or with `cache = false` rendered as they are asked for)."""
 
     kind: str
     root: str = ""
@@ -37,6 +39,7 @@ class DatasetConfig:
     first_seed: int = 0
     width: int = 320
     height: int = 240
+    cache: bool = True
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,7 @@ class TrainConfig:
     warmup_iterations: int = 0
     flip: bool = True
     colour_jitter: float = 0.0
+    class_weighting: str = "none"
     workers: int = 2
     seed: int = 0
     log_every: int = 10
@@ -163,6 +167,8 @@ def _check(config: TrainConfig, path: Path | str) -> None:
         problems.append("epochs or iterations must be at least 1")
     if not config.lr > 0 or config.weight_decay < 0 or config.eps <= 0:
         problems.append("lr and eps must be positive and weight_decay not negative")
+    if config.class_weighting not in WEIGHTINGS:
+        problems.append(f"class_weighting must be one of {', '.join(WEIGHTINGS)}")
     if not config.train:
         problems.append("needs at least one [[train]] dataset")
     for role, entries in (("train", config.train), ("val", config.val)):

@@ -29,8 +29,15 @@ from tqdm import tqdm
 
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.trans4trans import Trans4Trans
+from t4t_ar.train.class_weights import class_weights
 from t4t_ar.train.config import DatasetConfig, TrainConfig, config_from_dict
-from t4t_ar.train.datasets import IGNORE_INDEX, SegmentationSamples, SyntheticDataset, open_dataset
+from t4t_ar.train.datasets import (
+    IGNORE_INDEX,
+    RenderedSynthetic,
+    SegmentationSamples,
+    SyntheticDataset,
+    open_dataset,
+)
 from t4t_ar.train.evaluate import evaluate, summarise
 from t4t_ar.train.synthetic_data import MANIFEST, plan_views, read_manifest, write_cache
 
@@ -112,7 +119,10 @@ def open_datasets(entries: tuple[DatasetConfig, ...], output: Path, role: str, j
     """The datasets of `entries`; synthetic ones are rendered into their cache first (by rank 0)."""
     datasets = []
     for number, entry in enumerate(entries):
-        if entry.kind == "synthetic":
+        if entry.kind == "synthetic" and not entry.cache:
+            views = plan_views(entry.scenes, entry.walks, entry.frames_per_walk, entry.first_seed)
+            datasets.append(RenderedSynthetic(views, entry.width, entry.height))
+        elif entry.kind == "synthetic":
             folder = Path(entry.root) if entry.root else output / "data" / f"{role}-{number}"
             if job.is_main:
                 _ensure_synthetic_cache(entry, folder)
@@ -153,14 +163,31 @@ def learning_rate_factor(config: TrainConfig, iteration: int, total: int) -> flo
     return poly
 
 
-def segmentation_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """Cross-entropy per head, the mean over that head's labelled pixels (zero, still in the graph, if none)."""
+def segmentation_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch.Tensor],
+                      weights: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+    """Cross-entropy per head, the (class-weighted) mean over that head's labelled pixels (zero, still in the
+    graph, if none)."""
     losses = {}
     for head, logits in outputs.items():
         target = targets[head]
-        total = F.cross_entropy(logits, target, ignore_index=IGNORE_INDEX, reduction="sum")
-        losses[head] = total / (target != IGNORE_INDEX).sum().clamp(min=1)
+        weight = weights[head].to(logits.device) if weights else None
+        total = F.cross_entropy(logits, target, weight=weight, ignore_index=IGNORE_INDEX, reduction="sum")
+        labelled = target[target != IGNORE_INDEX]
+        norm = weight[labelled].sum() if weight is not None else torch.tensor(float(labelled.numel()))
+        losses[head] = total / norm.clamp(min=1e-12) if labelled.numel() else total * 0.0
     return losses
+
+
+def train_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer, images: torch.Tensor,
+               targets: dict[str, torch.Tensor], weights: dict[str, torch.Tensor] | None = None) -> dict[str, float]:
+    """One optimisation step on a batch; returns the loss in total and per head, the lr and the batch size."""
+    losses = segmentation_loss(model(images), targets, weights)
+    loss = sum(losses.values())
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+    return {"loss": float(loss.detach()), **{f"loss_{head}": float(value.detach()) for head, value in losses.items()},
+            "lr": optimizer.param_groups[0]["lr"], "images": len(images)}
 
 
 def train(config: TrainConfig, output: str | Path, resume: bool = False, device: str = "auto",
@@ -198,6 +225,7 @@ class _Run:
         self.samples = ConcatDataset([
             SegmentationSamples(dataset, self.heads, config.size, train=True, colour_jitter=config.colour_jitter,
                                 seed=config.seed, flip=config.flip) for dataset in train_sets])
+        self.class_weights = class_weights(train_sets, self.heads, config.class_weighting, self.progress)
         self.batches_per_epoch = len(self.samples) // (config.batch_size * job.world_size)
         if self.batches_per_epoch < 1:
             raise TrainingError(f"{len(self.samples)} training images are fewer than one batch of "
@@ -282,14 +310,8 @@ class _Run:
         factor = learning_rate_factor(self.config, self.iteration, self.total)
         for group in self.optimizer.param_groups:
             group["lr"] = group["base_lr"] * factor
-        outputs = self.parallel(images.to(self.device))
-        losses = segmentation_loss(outputs, {head: target.to(self.device) for head, target in targets.items()})
-        loss = sum(losses.values())
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.optimizer.step()
-        return {"loss": float(loss.detach()), **{f"loss_{head}": float(value.detach()) for head, value in losses.items()},
-                "lr": self.optimizer.param_groups[0]["lr"], "images": len(images)}
+        return train_step(self.parallel, self.optimizer, images.to(self.device),
+                          {head: target.to(self.device) for head, target in targets.items()}, self.class_weights)
 
     def _log_row(self, window: list[dict[str, float]], seconds: float) -> dict[str, Any]:
         row: dict[str, Any] = {"iteration": self.iteration, "epoch": self.iteration / self.batches_per_epoch,
@@ -346,7 +368,8 @@ class _Run:
         partial.replace(self.output / "last.pt")
         training = {"config": self.config.as_dict(), "iteration": self.iteration, "total_iterations": self.total,
                     "world_size": self.job.world_size, "metrics": self.metrics, "input_size": list(self.config.size),
-                    "demo": self.config.demo, "replicas_in_sync": in_sync}
+                    "demo": self.config.demo, "replicas_in_sync": in_sync,
+                    "class_weights": {head: weights.tolist() for head, weights in (self.class_weights or {}).items()}}
         path = save_checkpoint(self.model, self.output / "model.pt", training)
         write_log(self.output / "log.csv", self.log)
         if self.log:

@@ -61,6 +61,7 @@ def test_a_path_and_overrides(tmp_path):
     (f'[[train]]\nkind = "synthetic"\nscenes = {{random = 1.0}}\nwalks = 10\nfirst_seed = {HELD_OUT_SEED - 5}\n',
      ["held out"]),
     ("variant = [", ["not valid TOML"]),
+    ('class_weighting = "heavy"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["class_weighting must be one of none"]),
 ])
 def test_mistakes_name_the_file_and_the_field(tmp_path, text, fragments):
     path = tmp_path / "bad.toml"

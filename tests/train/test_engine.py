@@ -119,6 +119,19 @@ def test_training_lowers_the_loss(tmp_path, synthetic_cache):
     assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5])
 
 
+def test_walks_rendered_on_the_fly_train_as_their_cache_does(tmp_path, synthetic_cache):
+    from train_fixtures import CACHE_SPEC
+
+    cached = load_config(str(write_config(tmp_path / "cached.toml", synthetic_cache, iterations=2, val=[])))
+    rendered = load_config(str(write_config(tmp_path / "rendered.toml", synthetic_cache, iterations=2, val=[],
+                                            train=[{**CACHE_SPEC, "cache": False}])))
+    first, _ = load_model(train(cached, tmp_path / "cached", progress=False).checkpoint)
+    second, _ = load_model(train(rendered, tmp_path / "rendered", progress=False).checkpoint)
+    assert not (tmp_path / "rendered" / "data").exists()
+    for (name, a), b in zip(first.state_dict().items(), second.state_dict().values()):
+        assert torch.equal(a, b), name
+
+
 def _wait_for_rows(log: Path, rows: int, process: subprocess.Popen, timeout: float = 240) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
