@@ -13,6 +13,7 @@ import numpy as np
 from tqdm import tqdm
 
 from t4t_ar.frames import RGBDFrame
+from t4t_ar.render.label_maps import label_picture
 from t4t_ar.sources.synthetic import SCENES, SyntheticSource
 
 TILE = (320, 240)
@@ -27,19 +28,10 @@ def depth_picture(depth: np.ndarray) -> np.ndarray:
     return picture
 
 
-def label_picture(labels: np.ndarray, classes: int) -> np.ndarray:
-    """Class indices in distinct colours; background (index 0 of the transparent head) stays dark."""
-    hues = (np.arange(classes) * 180 // classes).astype(np.uint8)
-    hsv = np.stack([hues, np.full(classes, 200, np.uint8), np.full(classes, 230, np.uint8)], axis=-1)[None]
-    colours = cv2.cvtColor(hsv, cv2.COLOR_HSV2RGB)[0]
-    return colours[labels]
-
-
 def row(frame: RGBDFrame, name: str) -> np.ndarray:
     """One scene's four tiles side by side, named in the corner."""
-    tiles = [frame.rgb, depth_picture(frame.depth), label_picture(frame.labels["transparent"], 12),
+    tiles = [frame.rgb, depth_picture(frame.depth), label_picture(frame.labels["transparent"], 12, True),
              label_picture(frame.labels["general"], 13)]
-    tiles[2][frame.labels["transparent"] == 0] = 0
     strip = np.hstack([cv2.resize(tile, TILE, interpolation=cv2.INTER_NEAREST) for tile in tiles])
     cv2.putText(strip, name, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 0), 1, cv2.LINE_AA)
     return strip

@@ -117,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--heads", default="dual", help="for checkpoints that do not say (default: dual)")
     evaluate.add_argument("--batch-size", type=int, default=4, help="default: 4")
     evaluate.add_argument("--json", action="store_true", help="print {head: {pixAcc, mIoU, per_class}}")
+    evaluate.add_argument("--sheet", metavar="PNG", help="also draw truth and predictions of a few images here")
 
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
     info.add_argument("recording", metavar="FILE.mcap")
@@ -439,6 +440,8 @@ def cmd_eval(args: argparse.Namespace) -> None:
     size = _parse_model_size(args.size) if args.size else input_size(meta)
     if args.batch_size < 1:
         raise UserError(f"--batch-size {args.batch_size} must be at least 1")
+    if args.sheet and Path(args.sheet).suffix.lower() != ".png":
+        raise UserError(f"{args.sheet}: the sheet is a PNG; give a name ending in .png")
     dataset, what = _eval_dataset(args)
     heads = [head for head in model.head_names if head in dataset.heads]
     if not heads:
@@ -449,6 +452,8 @@ def cmd_eval(args: argparse.Namespace) -> None:
     began = time.perf_counter()
     results = summarise(evaluate(model, dataset, heads, size, batch_size=args.batch_size, progress=not args.json))
     seconds = time.perf_counter() - began
+    if args.sheet:
+        _write_sheet(Path(args.sheet), model, dataset, heads, size, f"{describe_weights(weights, meta)} on {what}")
     if args.json:
         print(json.dumps(results, indent=2))
         return
@@ -458,6 +463,17 @@ def cmd_eval(args: argparse.Namespace) -> None:
         for name, iou in scores["per_class"].items():
             print(f"  {name:<12} {100 * iou:6.2f}")
     print(f"{len(dataset) / seconds:.1f} images/s", file=sys.stderr)
+
+
+def _write_sheet(path: Path, model, dataset, heads, size, title: str) -> None:
+    import cv2
+
+    from t4t_ar.train.prediction_sheet import prediction_sheet
+
+    sheet = prediction_sheet(model, dataset, heads, size, title=title)
+    if not cv2.imwrite(str(path), sheet[:, :, ::-1]):
+        raise UserError(f"{path}: could not be written")
+    print(f"wrote {path}", file=sys.stderr)
 
 
 def _eval_dataset(args: argparse.Namespace):

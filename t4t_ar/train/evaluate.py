@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch.utils.data import DataLoader, Dataset
@@ -35,12 +36,17 @@ def evaluate(model: torch.nn.Module, dataset: Dataset, heads: Sequence[str], siz
             outputs = model(images.to(device))
             for index, target in enumerate(targets):
                 for head in supervised:
-                    logits = outputs[head][index : index + 1]
-                    logits = F.interpolate(logits, size=target[head].shape, mode="bilinear", align_corners=False)
-                    matrices[head].update(logits.argmax(1)[0].cpu().numpy(), target[head].numpy())
+                    prediction = labels_at(outputs[head][index], target[head].shape)
+                    matrices[head].update(prediction, target[head].numpy())
     finally:
         model.train(was_training)
     return matrices
+
+
+def labels_at(logits: torch.Tensor, shape: tuple[int, int]) -> np.ndarray:
+    """The class map of one image's logits (C, h, w) resized (bilinear) to `shape`."""
+    resized = F.interpolate(logits[None], size=tuple(shape), mode="bilinear", align_corners=False)
+    return resized.argmax(1)[0].cpu().numpy().astype(np.uint8)
 
 
 def summarise(matrices: dict[str, ConfusionMatrix]) -> dict[str, Any]:

@@ -62,6 +62,31 @@ def test_scores_are_accumulated_over_the_split_by_hand(tmp_path):
     assert scores["transparent"]["mIoU"] == pytest.approx(640 / 1536 / 3)
 
 
+def test_the_sheet_shows_truth_and_prediction(tmp_path):
+    import cv2
+
+    from t4t_ar.render.label_maps import class_colours
+    from t4t_ar.train.prediction_sheet import TILE
+
+    base = tmp_path / "Trans10K_cls12" / "test"
+    door_left = np.zeros((24, 32), np.uint8)
+    door_left[:, :16] = GLASS_DOOR
+    write_rgb(base / "images" / "a.jpg", solid_rgb((90, 120, 150)))
+    write_png(base / "masks_12" / "a_mask.png", door_left)
+    sheet_path = tmp_path / "sheet.png"
+    result = t4t_ar("eval", "--weights", str(_always(tmp_path, "transparent", GLASS_DOOR)), "--dataset",
+                    "trans10k", "--root", str(tmp_path), "--sheet", str(sheet_path))
+    assert result.returncode == 0, result.stderr
+    sheet = cv2.imread(str(sheet_path))[:, :, ::-1]
+    door = class_colours(12)[GLASS_DOOR]
+    top = 28 + 26  # title banner and column titles
+    truth = sheet[top : top + TILE[1], TILE[0] : 2 * TILE[0]]
+    predicted = sheet[top : top + TILE[1], 2 * TILE[0] : 3 * TILE[0]]
+    assert (truth[:, : TILE[0] // 2 - 2] == door).all() and (truth[:, TILE[0] // 2 + 2 :] == 0).all()
+    assert (predicted == door).all()
+    assert sheet.shape[1] == 3 * TILE[0]  # colour, truth, prediction: Trans10K labels one head
+
+
 def test_stanford_scores_only_the_general_head_and_ignores_unknown(tmp_path):
     root = write_stanford(tmp_path / "stanford", {"5a": 1, "5b": 1})
     result = t4t_ar("eval", "--weights", str(_always(tmp_path, "general", 8)), "--dataset", "stanford2d3d",
