@@ -226,10 +226,14 @@ def cmd_synth(args: argparse.Namespace) -> None:
     _record(source, output)
 
 
-def _parse_size(text: str) -> tuple[int, int]:
+def _parse_size(text: str, one_side: bool = False) -> tuple[int, int]:
+    """(width, height) from WxH, or from one side for a square when `one_side`."""
     width, _, height = text.lower().partition("x")
+    if one_side and not height:
+        height = width
     if not (width.isdigit() and height.isdigit()):
-        raise UserError(f"--size {text}: expected WIDTHxHEIGHT, e.g. 640x480")
+        example = "WIDTHxHEIGHT or one side, e.g. 512 or 256x192" if one_side else "WIDTHxHEIGHT, e.g. 640x480"
+        raise UserError(f"--size {text}: expected {example}")
     return int(width), int(height)
 
 
@@ -382,19 +386,16 @@ def _preview_input(args: argparse.Namespace):
     return rgb, labels, None
 
 
-def _parse_model_size(text: str, flag: str = "--size") -> tuple[int, int]:
-    """(height, width) from WxH or one side."""
+def _parse_model_size(text: str) -> tuple[int, int]:
+    """(height, width) of a model input from WxH or one side."""
     from t4t_ar.model.trans4trans import check_input_size
 
-    width, _, height = text.lower().partition("x")
-    height = height or width
-    if not (width.isdigit() and height.isdigit()):
-        raise UserError(f"{flag} {text}: expected WIDTHxHEIGHT or one side, e.g. 512 or 256x192")
+    width, height = _parse_size(text, one_side=True)
     try:
-        check_input_size(int(height), int(width))
+        check_input_size(height, width)
     except ValueError as error:
-        raise UserError(f"{flag} {text}: {error}") from None
-    return int(height), int(width)
+        raise UserError(f"--size {text}: {error}") from None
+    return height, width
 
 
 def cmd_train(args: argparse.Namespace) -> None:

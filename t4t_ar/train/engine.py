@@ -17,7 +17,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -137,7 +137,7 @@ def _ensure_synthetic_cache(entry: DatasetConfig, folder: Path) -> None:
     views = plan_views(entry.scenes, entry.walks, entry.frames_per_walk, entry.first_seed)
     if (folder / MANIFEST).is_file():
         manifest = read_manifest(folder)
-        planned = [view.__dict__ for view in views]
+        planned = [asdict(view) for view in views]
         if manifest["views"] != planned or (manifest["width"], manifest["height"]) != (entry.width, entry.height):
             raise TrainingError(f"{folder}: a synthetic cache of other walks or another size; remove it or "
                                 f"point root elsewhere")
