@@ -153,16 +153,24 @@ def test_ctrl_c_keeps_a_state_that_resumes_to_the_same_weights(tmp_path, synthet
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 130, stderr
     assert "--resume" in stderr.splitlines()[-1]
-    stopped = torch.load(run / "last.pt", weights_only=True)["iteration"]
-    assert 3 <= stopped < 8
+    state = torch.load(run / "last.pt", weights_only=True)
+    assert 3 <= state["iteration"] < 8
+    at_stop = build_model("tiny", "dual")
+    at_stop.load_state_dict(state["model"])
     resumed = subprocess.run([str(SCRIPT), "train", str(config_file), "-o", str(run), "--resume"],
                              capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr
     assert [int(row["iteration"]) for row in _log(run)] == list(range(1, 9))
     first, _ = load_model(whole.checkpoint)
     second, _ = load_model(run / "model.pt")
-    for (name, a), b in zip(first.state_dict().items(), second.state_dict().values()):
-        assert torch.allclose(a, b, atol=1e-5), name
+    # Compared by their outputs: parameters with no real gradient (the key half of a kv bias, which softmax
+    # ignores) carry only rounding noise, which Adam scales up to the learning rate.
+    probe = torch.randn(1, 3, 64, 64, generator=torch.Generator().manual_seed(5))
+    with torch.no_grad():
+        expected, got, before = (model.eval()(probe) for model in (first, second, at_stop))
+    for head in expected:
+        assert torch.allclose(got[head], expected[head], atol=1e-4, rtol=1e-4), head
+        assert (before[head] - expected[head]).abs().max() > 100 * 1e-4  # the resumed iterations did change it
 
 
 def test_resume_needs_a_state(tmp_path, synthetic_cache):
