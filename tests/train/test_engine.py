@@ -77,7 +77,7 @@ def test_each_image_supervises_only_its_own_head():
     losses = segmentation_loss(outputs, {"transparent": transparent, "general": general})
     labelled = transparent != IGNORE_INDEX
     expected = F.cross_entropy(outputs["transparent"], transparent, ignore_index=IGNORE_INDEX)
-    assert float(losses["transparent"].detach()) == pytest.approx(float(expected), rel=1e-5)
+    assert float(losses["transparent"].detach()) == pytest.approx(float(expected.detach()), rel=1e-5)
     assert labelled.sum() < transparent.numel()
     assert float(losses["general"]) == 0.0
     sum(losses.values()).backward()
