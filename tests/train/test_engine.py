@@ -79,7 +79,7 @@ def test_each_image_supervises_only_its_own_head():
     expected = F.cross_entropy(outputs["transparent"], transparent, ignore_index=IGNORE_INDEX)
     assert float(losses["transparent"].detach()) == pytest.approx(float(expected.detach()), rel=1e-5)
     assert labelled.sum() < transparent.numel()
-    assert float(losses["general"]) == 0.0
+    assert float(losses["general"].detach()) == 0.0
     sum(losses.values()).backward()
     general_grads = [p.grad for p in model.heads["general"].parameters()]
     assert all(grad is not None and torch.count_nonzero(grad) == 0 for grad in general_grads)
