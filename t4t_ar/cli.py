@@ -404,7 +404,8 @@ def cmd_train(args: argparse.Namespace) -> None:
     from t4t_ar.train.config import load_config
     from t4t_ar.train.engine import distributed_from_environment, train
 
-    overrides = {"iterations": args.iterations, "epochs": args.epochs, "batch_size": args.batch_size,
+    iterations = 0 if args.epochs is not None and args.iterations is None else args.iterations  # epochs count
+    overrides = {"iterations": iterations, "epochs": args.epochs, "batch_size": args.batch_size,
                  "lr": args.lr, "workers": args.workers,
                  "size": list(_parse_model_size(args.size)) if args.size else None,
                  "init": ("" if args.init.lower() == "none" else args.init) if args.init else None}

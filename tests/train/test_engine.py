@@ -202,3 +202,11 @@ def test_torchrun_trains_two_processes_in_step(tmp_path, synthetic_cache):
     assert [int(row["iteration"]) for row in _log(tmp_path / "run")] == [1, 2, 3]
     assert sorted(path.name for path in (tmp_path / "run").iterdir()) == [
         "curves.png", "last.pt", "log.csv", "model.pt"]
+
+
+def test_epochs_on_the_command_line_replace_the_configs_iterations(tmp_path, synthetic_cache):
+    config = write_config(tmp_path / "c.toml", synthetic_cache, iterations=40, val=[])
+    result = subprocess.run([str(SCRIPT), "train", str(config), "-o", str(tmp_path / "run"), "--epochs", "1"],
+                            capture_output=True, text=True, timeout=200)
+    assert result.returncode == 0, result.stderr
+    assert [int(row["iteration"]) for row in _log(tmp_path / "run")] == [1, 2, 3]  # 6 images, batches of 2
