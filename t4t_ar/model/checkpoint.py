@@ -120,7 +120,12 @@ def load_checkpoint(model: Trans4Trans, path: str | Path) -> dict[str, Any]:
     and this project's own format.
     """
     path = Path(path)
-    raw = read_checkpoint(path)
+    return load_contents(model, read_checkpoint(path), path)
+
+
+def load_contents(model: Trans4Trans, raw: Any, path: str | Path) -> dict[str, Any]:
+    """`load_checkpoint` on what `read_checkpoint(path)` returned (for callers that looked at it first)."""
+    path = Path(path)
     if not isinstance(raw, Mapping):
         raise CheckpointError(f"{path}: holds a {type(raw).__name__}, not a state dict")
     if raw.get("format") == PROJECT_FORMAT:

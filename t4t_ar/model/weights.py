@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from t4t_ar.model.checkpoint import PROJECT_FORMAT, load_checkpoint, read_checkpoint
+from t4t_ar.model.checkpoint import PROJECT_FORMAT, load_contents, read_checkpoint
 from t4t_ar.model.trans4trans import Trans4Trans, build_model
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
@@ -27,14 +27,6 @@ def default_weights() -> Path:
     return DEMO_WEIGHTS
 
 
-def checkpoint_meta(path: str | Path) -> dict[str, Any]:
-    """The metadata of a t4t-ar checkpoint (variant, heads, training ...); empty for other layouts."""
-    raw = read_checkpoint(path)
-    if isinstance(raw, Mapping) and raw.get("format") == PROJECT_FORMAT:
-        return dict(raw.get("meta", {}))
-    return {}
-
-
 def load_model(weights: str | Path | None = None, variant: str = "tiny", heads: str = "dual",
                embed_dim: int = 64) -> tuple[Trans4Trans, dict[str, Any]]:
     """The model of `weights` (default: the bundled demo weights) in eval mode, and its metadata.
@@ -42,9 +34,11 @@ def load_model(weights: str | Path | None = None, variant: str = "tiny", heads: 
     A t4t-ar checkpoint says its own variant, heads and embedding; other layouts are built from the arguments.
     """
     path = Path(weights) if weights else default_weights()
-    meta = checkpoint_meta(path)
+    raw = read_checkpoint(path)  # read once: the metadata decides the model, then the weights fill it
+    own = isinstance(raw, Mapping) and raw.get("format") == PROJECT_FORMAT
+    meta = dict(raw.get("meta", {})) if own else {}
     model = build_model(meta.get("variant", variant), meta.get("heads", heads), meta.get("embed_dim", embed_dim))
-    load_checkpoint(model, path)
+    load_contents(model, raw, path)
     return model.eval(), meta
 
 
