@@ -20,12 +20,11 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
+from t4t_ar.model.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from t4t_ar.model.complexity import full_flops
 from t4t_ar.model.trans4trans import Trans4Trans
 
 BACKENDS: tuple[str, ...] = ("torch", "onnxruntime")
-IMAGENET_MEAN = (0.485, 0.456, 0.406)
-IMAGENET_STD = (0.229, 0.224, 0.225)
 
 
 @dataclass(frozen=True)
@@ -56,8 +55,8 @@ def sample_image(size: int, seed: int = 0) -> np.ndarray:
     generator = torch.Generator().manual_seed(seed)
     coarse = torch.rand(1, 3, 8, 8, generator=generator)
     rgb = F.interpolate(coarse, size=(size, size), mode="bicubic", align_corners=False).clamp(0, 1)
-    mean = torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)
-    std = torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
+    mean = torch.from_numpy(IMAGENET_MEAN).view(1, 3, 1, 1)
+    std = torch.from_numpy(IMAGENET_STD).view(1, 3, 1, 1)
     return ((rgb - mean) / std).numpy()
 
 

@@ -38,14 +38,15 @@ class _TupleOutputs(nn.Module):
         return tuple(logits[name] for name in self.model.head_names)
 
 
-def export_onnx(model: Trans4Trans, path: str | Path, size: int = 512) -> Path:
-    """Write `model` as ONNX for a 1x3xSIZExSIZE input, one named output per head."""
+def export_onnx(model: Trans4Trans, path: str | Path, size: int | tuple[int, int] = 512) -> Path:
+    """Write `model` as ONNX for a 1x3xHxW input (`size` is one side or (height, width)), one output per head."""
     import onnx
 
     path = Path(path)
     model = model.eval()
-    sample = torch.zeros(1, 3, size, size)
-    check_input_size(size, size)  # the model's own error, before the exporter's
+    height, width = (size, size) if isinstance(size, int) else size
+    check_input_size(height, width)  # the model's own error, before the exporter's
+    sample = torch.zeros(1, 3, height, width)
     path.parent.mkdir(parents=True, exist_ok=True)
     with _quiet_exporter():
         program = torch.onnx.export(
@@ -62,7 +63,7 @@ def export_onnx(model: Trans4Trans, path: str | Path, size: int = 512) -> Path:
         "variant": model.variant,
         "heads": list(model.head_names),
         "classes": {name: list(HEAD_CLASSES[name]) for name in model.head_names},
-        "size": size,
+        "size": height if height == width else [height, width],
     }
     proto.metadata_props.add(key=METADATA_KEY, value=json.dumps(metadata))
     partial = path.with_name(path.name + ".partial")
@@ -120,11 +121,13 @@ class OnnxSegmenter:
         meta = json.loads(raw)
         self.variant: str = meta["variant"]
         self.head_names: tuple[str, ...] = tuple(meta["heads"])
-        self.size: int = int(meta["size"])
+        size = meta["size"]
+        self.input_size: tuple[int, int] = (int(size), int(size)) if isinstance(size, int) else tuple(size)
+        self.size: int = self.input_size[0]
 
     def __call__(self, image: np.ndarray) -> dict[str, np.ndarray]:
-        """Logits per head for one normalised image batch of shape (1, 3, size, size)."""
-        expected = (1, 3, self.size, self.size)
+        """Logits per head for one normalised image batch of shape (1, 3, height, width)."""
+        expected = (1, 3, *self.input_size)
         if image.shape != expected:
             raise ValueError(f"{self.path}: expects input of shape {expected}, got {tuple(image.shape)}")
         outputs = self.session.run(list(self.head_names), {INPUT_NAME: np.ascontiguousarray(image, np.float32)})

@@ -27,13 +27,23 @@ def default_weights() -> Path:
     return DEMO_WEIGHTS
 
 
+def resolve_weights(weights: str | Path | None = None) -> Path:
+    """The checkpoint a command uses: `weights` when given (it must exist), else the bundled demo weights."""
+    if not weights:
+        return default_weights()
+    path = Path(weights)
+    if not path.is_file():
+        raise NoWeightsError(f"{path}: no such checkpoint")
+    return path
+
+
 def load_model(weights: str | Path | None = None, variant: str = "tiny", heads: str = "dual",
                embed_dim: int = 64) -> tuple[Trans4Trans, dict[str, Any]]:
     """The model of `weights` (default: the bundled demo weights) in eval mode, and its metadata.
 
     A t4t-ar checkpoint says its own variant, heads and embedding; other layouts are built from the arguments.
     """
-    path = Path(weights) if weights else default_weights()
+    path = resolve_weights(weights)
     raw = read_checkpoint(path)  # read once: the metadata decides the model, then the weights fill it
     own = isinstance(raw, Mapping) and raw.get("format") == PROJECT_FORMAT
     meta = dict(raw.get("meta", {})) if own else {}

@@ -24,14 +24,13 @@ import torch
 from torch.utils.data import Dataset
 
 from t4t_ar.classes import HEAD_CLASSES, STANFORD2D3D_CLASSES
+from t4t_ar.model.preprocess import normalise
 from t4t_ar.sources.base import SourceError
 from t4t_ar.sources.image_files import read_colour, read_labels
 from t4t_ar.sources.synthetic import SyntheticSource
 from t4t_ar.train.synthetic_data import WALK_FRAMES, SyntheticView, read_manifest
 
 IGNORE_INDEX = 255
-IMAGENET_MEAN = np.array([0.485, 0.456, 0.406], dtype=np.float32)
-IMAGENET_STD = np.array([0.229, 0.224, 0.225], dtype=np.float32)
 TRANS10K_SPLITS = ("train", "validation", "test")
 STANFORD_FOLDS = {1: {"train": ("1", "2", "3", "4", "6"), "test": ("5a", "5b")}}
 DATASET_KINDS = ("trans10k", "stanford2d3d", "synthetic")
@@ -222,7 +221,7 @@ class SegmentationSamples(Dataset):
                 labels = {head: label[:, ::-1] for head, label in labels.items()}
             if self.colour_jitter > 0:
                 image = jitter_colour(image, self.colour_jitter, rng)
-        image = (image - IMAGENET_MEAN) / IMAGENET_STD
+        image = normalise(image)
         shape = next(iter(labels.values())).shape if labels else image.shape[:2]
         targets = {head: torch.from_numpy(np.ascontiguousarray(labels[head]).astype(np.int64)) if head in labels
                    else torch.full(shape, IGNORE_INDEX, dtype=torch.int64) for head in self.heads}
