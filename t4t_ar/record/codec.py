@@ -44,6 +44,11 @@ def encode_rgb(rgb: np.ndarray, stamp: Timestamp) -> CompressedImage:
     return CompressedImage(timestamp=stamp, frame_id=CAMERA_FRAME_ID, data=jpeg.tobytes(), format=RGB_FORMAT)
 
 
+def encode_overlay(image: np.ndarray, timestamp_ns: int) -> CompressedImage:
+    """The overlay shown to the wearer (RGB uint8) as a JPEG CompressedImage at `timestamp_ns`."""
+    return encode_rgb(image, _timestamp(timestamp_ns))
+
+
 def encode_depth(depth: np.ndarray, stamp: Timestamp) -> RawImage:
     """Depth in metres as a 16UC1 millimetre RawImage; depth beyond the 16-bit range becomes 0 (no measurement)."""
     units = np.rint(depth * DEPTH_UNITS_PER_METRE)
@@ -107,11 +112,14 @@ def decode_rgb(message: CompressedImage) -> np.ndarray:
 
 
 def decode_depth(message: RawImage) -> np.ndarray:
-    """Depth in metres (float32) of a 16UC1 millimetre or 32FC1 metre RawImage."""
+    """Depth in metres (float32) of a 16UC1 millimetre or 32FC1 metre RawImage; NaN, infinite or negative
+    depth (another program's way of saying "no measurement") becomes 0."""
     if message.encoding in ("16UC1", "mono16"):
         return (_pixels(message, "<u2") / np.float32(DEPTH_UNITS_PER_METRE)).astype(np.float32)
     if message.encoding == "32FC1":
-        return _pixels(message, "<f4").astype(np.float32)
+        depth = _pixels(message, "<f4").astype(np.float32)
+        depth[~(np.isfinite(depth) & (depth > 0))] = 0.0
+        return depth
     raise RecordingError(f"depth has encoding {message.encoding!r}; expected 16UC1 or 32FC1")
 
 

@@ -8,7 +8,8 @@ from the Freiburg camera named in the folder's name.
 
 Plain: color/*.png|jpg and depth/*.png (16-bit) paired by file stem, intrinsics.json with fx, fy, cx, cy,
 width, height and optionally depth_scale (units a metre, default 1000) and fps (default 30); optional
-labels/transparent/*.png and labels/general/*.png (8-bit class indices) by the same stems.
+labels/transparent/*.png and labels/general/*.png (8-bit class indices) by the same stems. A plain folder
+without depth/ is RGB-only: its frames have no depth measurement (all 0) and `has_depth` is False.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ class _Entry:
 
     timestamp_ns: int
     colour: Path
-    depth: Path
+    depth: Path | None
     labels: dict[str, Path]
     pose: Pose | None = None
 
@@ -69,11 +70,13 @@ class FolderSource(FrameSource):
             self.depth_scale = depth_scale or float(settings.get("depth_scale", PLAIN_DEPTH_SCALE))
             self.intrinsics = CameraIntrinsics.from_dict(settings)
             self._entries = _plain_entries(self.folder, float(settings.get("fps", 30.0)))
+        self.has_depth = self._entries[0].depth is not None
         self._first = self.read(0)  # a bad folder fails when opened, not halfway through a run
 
     @property
     def description(self) -> str:
-        return f"{self.folder} ({self.layout}, {len(self._entries)} frames)"
+        depth = "" if self.has_depth else ", colour only"
+        return f"{self.folder} ({self.layout}, {len(self._entries)} frames{depth})"
 
     @property
     def length(self) -> int:
@@ -88,7 +91,8 @@ class FolderSource(FrameSource):
         """Frame `index`, read from its files."""
         entry = self._entries[index]
         rgb = read_colour(entry.colour)
-        depth = _read_depth(entry.depth, rgb.shape[:2], entry.colour, self.depth_scale)
+        depth = (np.zeros(rgb.shape[:2], np.float32) if entry.depth is None
+                 else _read_depth(entry.depth, rgb.shape[:2], entry.colour, self.depth_scale))
         labels = {head: read_labels(path, rgb.shape[:2], entry.colour) for head, path in entry.labels.items()}
         try:
             return RGBDFrame(rgb, depth, self._intrinsics_for(entry.colour, rgb), entry.timestamp_ns, entry.pose, labels)
@@ -123,16 +127,16 @@ def _read_intrinsics_file(path: Path) -> dict:
 
 def _plain_entries(folder: Path, fps: float) -> list[_Entry]:
     colour_dir, depth_dir = folder / "color", folder / "depth"
-    for needed in (colour_dir, depth_dir):
-        if not needed.is_dir():
-            raise SourceError(f"{folder}: no {needed.name}/ folder (expected color/, depth/ and intrinsics.json)")
+    if not colour_dir.is_dir():
+        raise SourceError(f"{folder}: no color/ folder (expected color/, depth/ and intrinsics.json)")
+    with_depth = depth_dir.is_dir()
     colours = sorted(p for p in colour_dir.iterdir() if p.suffix.lower() in COLOUR_SUFFIXES)
     if not colours:
         raise SourceError(f"{colour_dir}: no colour images (.png or .jpg)")
     entries = []
     for index, colour in enumerate(colours):
-        depth = depth_dir / f"{colour.stem}.png"
-        if not depth.is_file():
+        depth = depth_dir / f"{colour.stem}.png" if with_depth else None
+        if depth is not None and not depth.is_file():
             raise SourceError(f"{depth}: missing; every colour image needs a depth PNG of the same name")
         labels = {
             head: path for head in ("transparent", "general")
