@@ -1,0 +1,184 @@
+"""Segmenters: Trans4Trans on onnxruntime (default) or torch, and the oracle that returns a frame's own labels.
+
+Every segmenter returns, per head, the label map at the frame's resolution, the confidence (largest softmax
+probability) and the probabilities of the head's stuff classes. The network runs at its checkpoint's training
+size (the demo weights: 256x192); probabilities are computed there and resized bilinearly to the frame.
+The onnxruntime backend exports the checkpoint to ONNX once and keeps it in a cache folder
+($XDG_CACHE_HOME/t4t-ar/onnx, else ~/.cache/t4t-ar/onnx), keyed by the checkpoint's contents and the size.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.frames import RGBDFrame
+from t4t_ar.model.preprocess import model_input
+from t4t_ar.perception.segmentation import STUFF, HeadSegmentation, Segmentation
+
+BACKENDS = ("onnxruntime", "torch", "oracle")
+
+
+class SegmenterError(ValueError):
+    """A segmenter cannot be made or cannot segment this frame; the message says why and what to do."""
+
+
+class Segmenter(ABC):
+    """Segments frames; `heads` names the heads it answers for."""
+
+    name: str
+    heads: tuple[str, ...]
+    description: str
+
+    def segment(self, frame: RGBDFrame) -> Segmentation:
+        """Every head's labels, confidence and stuff probabilities for one frame."""
+        start = time.perf_counter()
+        heads = self._segment(frame)
+        return Segmentation(heads, time.perf_counter() - start)
+
+    @abstractmethod
+    def _segment(self, frame: RGBDFrame) -> dict[str, HeadSegmentation]: ...
+
+
+class OracleSegmenter(Segmenter):
+    """The frame's ground-truth labels as a perfectly confident segmentation, to test guidance without a model."""
+
+    name = "oracle"
+    heads = tuple(HEAD_CLASSES)
+    description = "oracle (the source's ground-truth labels)"
+
+    def _segment(self, frame: RGBDFrame) -> dict[str, HeadSegmentation]:
+        if not frame.labels:
+            raise SegmenterError("the oracle segmenter needs ground-truth labels: use synthetic:SCENE, a recording "
+                                 "with labels, or a folder with labels/")
+        return {head: _one_hot(head, labels) for head, labels in frame.labels.items()}
+
+
+def _one_hot(head: str, labels: np.ndarray) -> HeadSegmentation:
+    classes = HEAD_CLASSES[head]
+    stuff = {name: (labels == classes.index(name)).astype(np.float32) for name in sorted(STUFF[head])}
+    return HeadSegmentation(labels, np.ones(labels.shape, np.float32), stuff)
+
+
+class NetworkSegmenter(Segmenter):
+    """Trans4Trans at a fixed input size; subclasses give the logits of one normalised input."""
+
+    def __init__(self, heads: tuple[str, ...], input_size: tuple[int, int], description: str) -> None:
+        self.heads, self.input_size, self.description = heads, input_size, description
+
+    @abstractmethod
+    def logits(self, image: np.ndarray) -> Mapping[str, np.ndarray]:
+        """{head: logits (C, h, w)} of a (1, 3, H, W) input."""
+
+    def _segment(self, frame: RGBDFrame) -> dict[str, HeadSegmentation]:
+        outputs = self.logits(model_input(frame.rgb, self.input_size))
+        return {head: _from_logits(head, logits, (frame.height, frame.width)) for head, logits in outputs.items()}
+
+
+def _from_logits(head: str, logits: np.ndarray, shape: tuple[int, int]) -> HeadSegmentation:
+    """Softmax at the network's size, then probabilities resized to the frame's; labels are their argmax."""
+    shifted = logits - logits.max(axis=0, keepdims=True)
+    probabilities = np.exp(shifted)
+    probabilities /= probabilities.sum(axis=0, keepdims=True)
+    height, width = shape
+    channels_last = np.ascontiguousarray(probabilities.transpose(1, 2, 0))
+    resized = cv2.resize(channels_last, (width, height), interpolation=cv2.INTER_LINEAR)
+    labels = resized.argmax(axis=2).astype(np.uint8)
+    confidence = resized.max(axis=2)
+    classes = HEAD_CLASSES[head]
+    stuff = {name: np.ascontiguousarray(resized[..., classes.index(name)]) for name in sorted(STUFF[head])}
+    return HeadSegmentation(labels, confidence, stuff)
+
+
+class TorchSegmenter(NetworkSegmenter):
+    """Trans4Trans in PyTorch, on the CPU."""
+
+    name = "torch"
+
+    def __init__(self, weights: str | Path | None = None, threads: int | None = None) -> None:
+        import torch
+
+        from t4t_ar.model.weights import describe_weights, input_size, load_model, resolve_weights
+
+        path = resolve_weights(weights)
+        self.model, meta = load_model(path)
+        if threads:
+            torch.set_num_threads(threads)
+        super().__init__(tuple(self.model.head_names), input_size(meta), f"torch, {describe_weights(path, meta)}")
+
+    def logits(self, image: np.ndarray) -> dict[str, np.ndarray]:
+        import torch
+
+        with torch.inference_mode():
+            outputs = self.model(torch.from_numpy(image))
+        return {head: value[0].float().numpy() for head, value in outputs.items()}
+
+
+class OnnxRuntimeSegmenter(NetworkSegmenter):
+    """Trans4Trans exported to ONNX (once, cached) and run by onnxruntime."""
+
+    name = "onnxruntime"
+
+    def __init__(self, weights: str | Path | None = None, threads: int | None = None,
+                 cache: Path | None = None) -> None:
+        from t4t_ar.model.onnx import OnnxSegmenter
+        from t4t_ar.model.weights import describe_weights, input_size, load_model, resolve_weights
+
+        path = resolve_weights(weights)
+        if path.suffix.lower() == ".onnx":
+            onnx_path, meta = path, {}
+        else:
+            model, meta = load_model(path)
+            onnx_path = onnx_cache_path(path, input_size(meta), cache)
+            if not onnx_path.is_file():
+                _export(model, onnx_path, input_size(meta))
+        self.session = OnnxSegmenter(onnx_path, threads)
+        super().__init__(self.session.head_names, self.session.input_size,
+                         f"onnxruntime, {describe_weights(path, meta)}")
+
+    def logits(self, image: np.ndarray) -> dict[str, np.ndarray]:
+        return {head: value[0] for head, value in self.session(image).items()}
+
+
+def _export(model, path: Path, size: tuple[int, int]) -> None:
+    from t4t_ar.model.onnx import export_onnx
+
+    print(f"t4t-ar: exporting the model to ONNX once ({size[1]}x{size[0]}), kept in {path}", file=sys.stderr)
+    export_onnx(model, path, size)
+
+
+def onnx_cache_path(weights: Path, size: tuple[int, int], cache: Path | None = None) -> Path:
+    """Where the ONNX export of `weights` at `size` (height, width) is kept."""
+    digest = hashlib.sha256()
+    with open(weights, "rb") as file:
+        for block in iter(lambda: file.read(2**20), b""):
+            digest.update(block)
+    folder = cache or default_cache()
+    return folder / f"{weights.stem}-{digest.hexdigest()[:12]}-{size[1]}x{size[0]}.onnx"
+
+
+def default_cache() -> Path:
+    """$XDG_CACHE_HOME/t4t-ar/onnx, else ~/.cache/t4t-ar/onnx."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "t4t-ar" / "onnx"
+
+
+def open_segmenter(backend: str = "onnxruntime", weights: str | Path | None = None,
+                   threads: int | None = None) -> Segmenter:
+    """The segmenter of `backend` ("onnxruntime", "torch" or "oracle") with `weights` (default: bundled)."""
+    if backend == "oracle":
+        return OracleSegmenter()
+    if backend == "torch":
+        return TorchSegmenter(weights, threads)
+    if backend == "onnxruntime":
+        return OnnxRuntimeSegmenter(weights, threads)
+    raise SegmenterError(f"unknown segmenter {backend!r}; choose one of {', '.join(BACKENDS)}")
