@@ -1,0 +1,469 @@
+"""Scene analysis: the walkable path corrected by glass, obstacles from depth, and glass made solid.
+
+Glass: each connected window / glass door / glass wall region gets a plane fitted (open3d RANSAC) to the valid
+depth around its border, where the frame, the wall it sits in, or the mullions are measured; the region's depth
+is then filled with that plane, so a depth camera's view through glass becomes a solid surface in 3D.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from t4t_ar.classes import (
+    HEAD_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES, TRANSPARENT_STUFF, TRANSPARENT_THINGS,
+)
+from t4t_ar.frames import CameraIntrinsics, Pose, RGBDFrame
+from t4t_ar.perception.segmentation import HeadSegmentation, Segmentation
+
+GLASS_CLASSES: tuple[str, ...] = tuple(name for name in TRANS10K_CLASSES if name in TRANSPARENT_STUFF)
+"""Transparent stuff, in index order: window, glass door, glass wall."""
+GLASS_INDICES = tuple(TRANS10K_CLASSES.index(name) for name in GLASS_CLASSES)
+THIRDS = ("left", "forward", "right")
+"""The three vertical strips of the view, in order; walkable shares and obstacle distances come per strip."""
+
+
+@dataclass(frozen=True)
+class GlassSurface:
+    """One connected region of transparent stuff and the plane it lies in.
+
+    `plane` is (a, b, c, d) in the camera frame with a unit normal towards the camera: a point p on the glass has
+    a·x + b·y + c·z + d = 0. Distances are metres from the camera; `bearing_deg` is the horizontal angle of the
+    region's centre, positive to the right of straight ahead. `ahead_m` is how far the wearer could walk straight
+    on (within AHEAD_DEG either side) before meeting this glass, inf when the way ahead does not meet it (a glass
+    wall alongside). Without a plane (no depth around the region) the metric fields are None.
+    """
+
+    name: str
+    mask: np.ndarray
+    share: float
+    bearing_deg: float
+    plane: tuple[float, float, float, float] | None = None
+    distance_m: float | None = None
+    width_m: float | None = None
+    height_m: float | None = None
+    ahead_m: float | None = None
+
+
+@dataclass(frozen=True)
+class SeenObject:
+    """A transparent thing or a general object seen in the frame, for the nearest-object announcement."""
+
+    name: str
+    head: str
+    share: float
+    bearing_deg: float
+    distance_m: float | None
+    central: bool
+
+
+@dataclass(frozen=True)
+class SceneAnalysis:
+    """What one frame says about the way ahead.
+
+    `depth` is metres with glass regions filled by their planes (0 = no measurement), None for frames without
+    depth. `walkable` is the floor not seen through glass (bool HxW). `walkable_thirds` is the walkable share of
+    each third of the view (THIRDS order); `nearest_m` the near distance (5th percentile) of what is not floor in
+    each third, None without depth. `obstacle_distance_m` is Algorithm 1's mean valid depth of the central
+    region. `stuff_shares` is, per transparent stuff class, the share of pixels whose probability exceeds 0.5.
+    """
+
+    timestamp_ns: int
+    depth: np.ndarray | None
+    walkable: np.ndarray
+    walkable_thirds: tuple[float, float, float]
+    nearest_m: tuple[float | None, float | None, float | None]
+    obstacle_distance_m: float | None
+    stuff_shares: dict[str, float]
+    glass: tuple[GlassSurface, ...]
+    objects: tuple[SeenObject, ...]
+
+    @property
+    def has_depth(self) -> bool:
+        """True when the frame had any depth measurement."""
+        return self.depth is not None
+
+
+GRID = 4
+"""Regions are found, and planes fitted, on a map this many times smaller than the image: fast, and fine enough."""
+MIN_REGION_SHARE = 0.002
+"""A glass or object region needs this share of the image to count."""
+BAND_PX = 2
+"""Width, in grid cells, of the band on each side of a glass region's border that its plane is fitted to."""
+PLANE_TOLERANCE_M = 0.03
+"""RANSAC inlier distance: the sensor's noise at 3 m, plus a frame's thickness."""
+MIN_PLANE_POINTS = 30
+PLANE_ATTEMPTS = 4
+RANSAC_ITERATIONS = 100
+MAX_REGION_POINTS = 600
+NEAR_PERCENTILE = 40
+"""At most MAX_REGION_POINTS of the nearest 40% of a region's points join its border's in the plane fit: the
+frame, mullions and handles are among them, while most of what is seen through the glass is not."""
+MAX_IN_FRONT = 0.1
+"""At most this share of a region's measured points may lie in front of its glass plane."""
+MIN_ON_GLASS = 10
+MIN_FACING = 0.2
+"""A glass plane must face the camera at least this much (the cosine between its normal and the direction of its
+points): the points of one image column, near and far, lie in a vertical plane seen edge-on, which RANSAC would
+otherwise find."""
+NOISE_PER_M2 = 0.0015
+"""A RealSense-like sensor's depth noise: sigma = 0.0015 z^2 metres."""
+"""At least this many of a region's own points (its frame, posts, mullions) must lie on its plane."""
+MAX_VERTICAL_TILT = 0.5
+"""A glass plane's normal may lean this far (sine of 30 degrees) from horizontal; floors and ceilings are not glass."""
+IN_FRONT_TOLERANCE_M = 0.05
+"""Measured depth this much nearer than the glass plane is something in front of the glass and kept."""
+MAX_FILL_M = 15.0
+AHEAD_DEG = 10.0
+"""Glass met within this many degrees either side of straight on is in the wearer's way (a shoulder's width at
+1.5 m)."""
+CENTRAL = (0.25, 0.75)
+"""The central half of the view (as shares of width and height): Algorithm 1's obstacle window and 'central'."""
+STUFF_THRESHOLD = 0.5
+OBJECT_CLASSES: dict[str, tuple[str, ...]] = {
+    "transparent": tuple(sorted(TRANSPARENT_THINGS)),
+    "general": OVERLAY_GROUPS["obstacles"] + ("door",),
+}
+"""The classes step 4 of Algorithm 1 may announce: transparent things and general objects."""
+
+
+@dataclass(frozen=True)
+class _Rays:
+    """A camera's pixel rays (x/z, y/z, 1): `grid` HxWx3, and the separable x per column and y per row."""
+
+    intrinsics: CameraIntrinsics
+    grid: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+    @classmethod
+    def of(cls, k: CameraIntrinsics) -> _Rays:
+        x = (np.arange(k.width, dtype=np.float32) - np.float32(k.cx)) / np.float32(k.fx)
+        y = (np.arange(k.height, dtype=np.float32) - np.float32(k.cy)) / np.float32(k.fy)
+        grid = np.empty((k.height, k.width, 3), np.float32)
+        grid[..., 0], grid[..., 1], grid[..., 2] = x[None, :], y[:, None], 1.0
+        return cls(k, grid, x, y)
+
+    def facing(self, normal, box: tuple[slice, slice]) -> np.ndarray:
+        """normal . ray for the pixels of `box` (rows, columns), without a per-pixel product of three."""
+        a, b, c = (np.float32(value) for value in normal[:3])
+        return (a * self.x[box[1]])[None, :] + (b * self.y[box[0]] + c)[:, None]
+
+
+class SceneAnalyser:
+    """Turns a frame and its segmentation into a SceneAnalysis; built once, used for every frame.
+
+    Regions, planes, shares and distances are worked out on every GRID-th pixel; the filled depth and the
+    walkable mask come at the frame's full resolution.
+    """
+
+    def __init__(self) -> None:
+        self._rays: dict[CameraIntrinsics, _Rays] = {}
+
+    def analyse(self, frame: RGBDFrame, segmentation: Segmentation) -> SceneAnalysis:
+        """The scene analysis of one frame."""
+        heads = segmentation.heads
+        depth = frame.depth if (frame.depth[::GRID, ::GRID] > 0).any() or (frame.depth > 0).any() else None
+        rays = self._ray_grid(frame.intrinsics)
+        up = _camera_up(frame.pose)
+        glass = _glass(heads.get("transparent"), depth, rays, up)
+        solid = _fill(depth, glass, rays) if depth is not None else None
+        stuff = _stuff_masks(heads.get("transparent"))
+        walkable = _walkable(heads, stuff, glass, solid, rays)
+        small_solid = None if solid is None else solid[::GRID, ::GRID]
+        small_walkable = walkable[::GRID, ::GRID]
+        return SceneAnalysis(
+            timestamp_ns=frame.timestamp_ns,
+            depth=solid,
+            walkable=walkable,
+            walkable_thirds=_third_shares(small_walkable),
+            nearest_m=_nearest_per_third(small_solid, small_walkable),
+            obstacle_distance_m=_central_mean(small_solid),
+            stuff_shares={name: float(mask[::GRID, ::GRID].mean()) for name, mask in stuff.items()},
+            glass=tuple(found.surface for found in glass),
+            objects=_objects(heads, small_solid, frame.intrinsics),
+        )
+
+    def _ray_grid(self, intrinsics: CameraIntrinsics) -> _Rays:
+        """The camera's rays, cached per camera."""
+        if intrinsics not in self._rays:
+            self._rays[intrinsics] = _Rays.of(intrinsics)
+        return self._rays[intrinsics]
+
+
+@dataclass(frozen=True)
+class _Found:
+    """A glass region as found: the surface, and its grid mask and bounding box (full-resolution slices)."""
+
+    surface: GlassSurface
+    small: np.ndarray
+    box: tuple[slice, slice]
+
+
+def _glass(transparent: HeadSegmentation | None, depth: np.ndarray | None, rays: _Rays,
+           up: np.ndarray) -> list[_Found]:
+    """Each connected window / glass door / glass wall region, with its plane where depth allows one."""
+    if transparent is None:
+        return []
+    found = []
+    labels = transparent.labels
+    small_labels = labels[::GRID, ::GRID]
+    for name in GLASS_CLASSES:
+        index = TRANS10K_CLASSES.index(name)
+        count, components, stats, _ = cv2.connectedComponentsWithStats((small_labels == index).view(np.uint8))
+        for component in range(1, count):
+            if stats[component, cv2.CC_STAT_AREA] < MIN_REGION_SHARE * small_labels.size:
+                continue
+            x, y, w, h = (int(v) for v in stats[component, :4])
+            box = (slice(y * GRID, (y + h) * GRID), slice(x * GRID, (x + w) * GRID))
+            small = components == component
+            mask = np.zeros(labels.shape, bool)
+            cell = cv2.resize(small[y:y + h, x:x + w].view(np.uint8), None, fx=GRID, fy=GRID,
+                              interpolation=cv2.INTER_NEAREST).astype(bool)
+            region = mask[box]
+            region[...] = cell[: region.shape[0], : region.shape[1]] & (labels[box] == index)
+            found.append(_Found(_surface(name, mask, small, depth, rays, up), small, box))
+    return found
+
+
+def _surface(name: str, mask: np.ndarray, small: np.ndarray, depth: np.ndarray | None, rays: _Rays,
+             up: np.ndarray) -> GlassSurface:
+    share = float(small.mean())
+    columns = np.flatnonzero(small.any(axis=0)) * GRID
+    centre = min(int(round((columns[0] + columns[-1] + GRID) / 2)), len(rays.x) - 1)
+    bearing = float(np.degrees(np.arctan(rays.x[centre])))
+    small_grid = rays.grid[::GRID, ::GRID]
+    plane = None if depth is None else _fit_plane(small, depth[::GRID, ::GRID], small_grid, up)
+    if plane is None:
+        return GlassSurface(name, mask, share, bearing)
+    small_rays = small_grid[small]
+    facing = small_rays @ np.asarray(plane[:3], np.float32)
+    ahead = facing < 0
+    if not ahead.any():
+        return GlassSurface(name, mask, share, bearing)
+    points = small_rays[ahead] * (-plane[3] / facing[ahead])[:, None]
+    distance = float(np.percentile(np.linalg.norm(points, axis=1), 5))
+    width, height = _extent(points, np.asarray(plane[:3]), up)
+    ahead = _ahead(plane, small, rays, up)
+    return GlassSurface(name, mask, share, bearing, plane, distance, width, height, ahead)
+
+
+def _ahead(plane: tuple[float, float, float, float], small: np.ndarray, rays: _Rays, up: np.ndarray) -> float:
+    """The nearest distance at which level rays straight on (and AHEAD_DEG either side) meet the region's plane
+    inside the region; inf when none does."""
+    k = rays.intrinsics
+    width, height, fx, fy, cx, cy = k.width, k.height, k.fx, k.fy, k.cx, k.cy
+    level = np.array([0.0, 0.0, 1.0]) - float(up[2]) * np.asarray(up, float)
+    level /= np.linalg.norm(level)
+    normal, d = np.asarray(plane[:3]), plane[3]
+    nearest = np.inf
+    for yaw in np.radians((-AHEAD_DEG, 0.0, AHEAD_DEG)):
+        direction = _rotated(level, np.asarray(up, float), yaw)
+        facing = float(normal @ direction)
+        if facing >= -1e-6:
+            continue
+        point = direction * (-d / facing)
+        if point[2] <= 0:
+            continue
+        u, v = fx * point[0] / point[2] + cx, fy * point[1] / point[2] + cy
+        row, column = int(v) // GRID, int(u) // GRID
+        if 0 <= u < width and 0 <= v < height and row < small.shape[0] and column < small.shape[1] \
+                and small[row, column]:
+            nearest = min(nearest, float(np.linalg.norm(point)))
+    return nearest
+
+
+def _rotated(vector: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """`vector` turned by `angle` radians about the unit `axis` (Rodrigues)."""
+    return (vector * np.cos(angle) + np.cross(axis, vector) * np.sin(angle)
+            + axis * float(axis @ vector) * (1 - np.cos(angle)))
+
+
+def _fit_plane(small: np.ndarray, depth: np.ndarray, rays: np.ndarray,
+               up: np.ndarray) -> tuple[float, float, float, float] | None:
+    """The plane of the glass, or None: the nearest vertical plane through the depth measured around the
+    region's border and on its frame, with hardly anything of the region measured in front of it.
+
+    Through glass a depth camera sees what lies behind (a wall, furniture), so the plane with most points can be
+    the room behind; only the nearest part of the region joins the fit, and a plane with the region's points in
+    front of it is passed over, as is one that none of the region lies on (a sofa's back in front of a glass wall). How far off the
+    plane a point may be grows with the sensor's noise.
+    """
+    kernel = np.ones((2 * BAND_PX + 1, 2 * BAND_PX + 1), np.uint8)
+    region = small.view(np.uint8)
+    band = (cv2.dilate(region, kernel) > 0) & ~(cv2.erode(region, kernel) > 0) & (depth > 0)
+    inside = small & (depth > 0)
+    tolerance = PLANE_TOLERANCE_M + 3 * NOISE_PER_M2 * np.square(depth[inside])  # the sensor's noise grows as z^2
+    region_points = rays[inside] * depth[inside][:, None]
+    near = region_points[depth[inside] <= np.percentile(depth[inside], NEAR_PERCENTILE)] if inside.any() else region_points
+    step = max(1, len(near) // MAX_REGION_POINTS)
+    points = np.concatenate([rays[band] * depth[band][:, None], near[::step]]).astype(np.float64)
+    o3d.utility.random.seed(0)  # the same frame gives the same plane
+    region_points = region_points.astype(np.float32)
+    for _attempt in range(PLANE_ATTEMPTS):
+        if len(points) < MIN_PLANE_POINTS:
+            break
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+        plane, inliers = cloud.segment_plane(PLANE_TOLERANCE_M, 3, RANSAC_ITERATIONS)
+        a, b, c, d = (float(v) for v in plane)
+        if d < 0:
+            a, b, c, d = -a, -b, -c, -d  # normal towards the camera: d > 0
+        vertical = abs(a * up[0] + b * up[1] + c * up[2]) < MAX_VERTICAL_TILT
+        signed = region_points @ np.array([a, b, c], np.float32) + d
+        in_front = float((signed > tolerance).mean()) if signed.size else 0.0
+        on_glass = int((np.abs(signed) <= tolerance).sum())
+        seen_along = points[inliers].mean(axis=0)
+        facing = abs(a * seen_along[0] + b * seen_along[1] + c * seen_along[2]) >= MIN_FACING * np.linalg.norm(seen_along)
+        if (len(inliers) >= MIN_PLANE_POINTS and vertical and facing and in_front <= MAX_IN_FRONT
+                and on_glass >= MIN_ON_GLASS):
+            return _refined(points[inliers])
+        points = np.delete(points, inliers, axis=0)  # a floor, a ceiling or a wall behind the glass: go on
+    return None
+
+
+def _refined(inliers: np.ndarray) -> tuple[float, float, float, float]:
+    """The least-squares plane of RANSAC's inliers, normal towards the camera: steadier than RANSAC's pick."""
+    centre = inliers.mean(axis=0)
+    normal = np.linalg.svd(inliers - centre, full_matrices=False)[2][-1]
+    d = -float(normal @ centre)
+    a, b, c = (float(v) for v in normal)
+    return (a, b, c, d) if d > 0 else (-a, -b, -c, -d)
+
+
+def _fill(depth: np.ndarray, glass: list[_Found], rays: _Rays) -> np.ndarray:
+    """The depth with each glass region replaced by its plane, except what was measured in front of the glass."""
+    solid = depth.copy()
+    for found in glass:
+        plane = found.surface.plane
+        if plane is None:
+            continue
+        box = found.box
+        facing = rays.facing(plane, box)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            on_plane = np.float32(-plane[3]) / facing
+        measured = depth[box]
+        replace = found.surface.mask[box] & (facing < 0) & (on_plane < MAX_FILL_M)
+        replace &= ~((measured > 0) & (measured < on_plane - IN_FRONT_TOLERANCE_M))
+        solid[box][replace] = on_plane[replace]
+    return solid
+
+
+def _extent(points: np.ndarray, normal: np.ndarray, up: np.ndarray) -> tuple[float, float]:
+    """Width and height in metres of points on a vertical plane (2nd to 98th percentile)."""
+    across = np.cross(up, normal)
+    across /= max(np.linalg.norm(across), 1e-9)
+    upward = np.cross(normal, across)
+    spans = []
+    for axis in (across, upward):
+        low, high = np.percentile(points @ axis.astype(np.float32), [2, 98])
+        spans.append(float(high - low))
+    return spans[0], spans[1]
+
+
+def _walkable(heads, stuff: dict[str, np.ndarray], glass: list[_Found], solid: np.ndarray | None,
+              rays: _Rays) -> np.ndarray:
+    """Floor that is not seen through glass: not in a glass region, and not beyond a glass plane."""
+    general = heads.get("general")
+    if general is None:
+        return np.zeros(next(iter(heads.values())).labels.shape, bool)
+    walkable = general.labels == STANFORD2D3D_CLASSES.index("floor")
+    for mask in stuff.values():
+        walkable &= ~mask
+    if solid is not None:
+        for found in glass:
+            if found.surface.plane is not None:
+                _clear_beyond(walkable, found.surface, solid, rays)
+    return walkable
+
+
+def _clear_beyond(walkable: np.ndarray, surface: GlassSurface, depth: np.ndarray, rays: _Rays) -> None:
+    """Clears walkable pixels whose point lies behind the glass plane, in the glass's columns."""
+    columns = np.flatnonzero(surface.mask[::GRID].any(axis=0))
+    band = (slice(None), slice(int(columns[0]), int(columns[-1]) + 1))
+    a, b, c, d = surface.plane
+    signed = rays.facing(surface.plane, band) * depth[band] + np.float32(d)
+    walkable[band] &= ~((depth[band] > 0) & (signed < -PLANE_TOLERANCE_M))
+
+
+def _stuff_masks(transparent: HeadSegmentation | None) -> dict[str, np.ndarray]:
+    """Per transparent stuff class, the pixels whose probability exceeds 0.5 (its labels, without probabilities)."""
+    if transparent is None:
+        return {}
+    masks = {}
+    for name in GLASS_CLASSES:
+        probability = transparent.stuff.get(name)
+        masks[name] = (transparent.labels == TRANS10K_CLASSES.index(name) if probability is None
+                       else probability > STUFF_THRESHOLD)
+    return masks
+
+
+def _third_shares(walkable: np.ndarray) -> tuple[float, float, float]:
+    return tuple(float(part.mean()) for part in np.array_split(walkable, 3, axis=1))
+
+
+def _nearest_per_third(solid: np.ndarray | None, walkable: np.ndarray) -> tuple[float | None, ...]:
+    if solid is None:
+        return (None, None, None)
+    nearest = []
+    for depth, floor in zip(np.array_split(solid, 3, axis=1), np.array_split(walkable, 3, axis=1)):
+        values = depth[(depth > 0) & ~floor]
+        nearest.append(float(np.percentile(values, 5)) if values.size else None)
+    return tuple(nearest)
+
+
+def _central_mean(solid: np.ndarray | None) -> float | None:
+    if solid is None:
+        return None
+    height, width = solid.shape
+    window = solid[int(CENTRAL[0] * height): int(CENTRAL[1] * height), int(CENTRAL[0] * width): int(CENTRAL[1] * width)]
+    values = window[window > 0]
+    return float(values.mean()) if values.size else None
+
+
+def _objects(heads, small_depth: np.ndarray | None, intrinsics: CameraIntrinsics) -> tuple[SeenObject, ...]:
+    """Transparent things and general objects; general ones only where no glass is (a glass door is not also a
+    door to announce)."""
+    found = []
+    transparent = heads.get("transparent")
+    glass = None if transparent is None else np.isin(transparent.labels[::GRID, ::GRID], GLASS_INDICES)
+    for head, names in OBJECT_CLASSES.items():
+        output = heads.get(head)
+        if output is None:
+            continue
+        classes = HEAD_CLASSES[head]
+        small = output.labels[::GRID, ::GRID]
+        if head == "general" and glass is not None:
+            small = np.where(glass, 255, small)
+        for index in np.unique(small):
+            name = classes[index] if index < len(classes) else ""
+            if name not in names:
+                continue
+            count, components, stats, centroids = cv2.connectedComponentsWithStats((small == index).view(np.uint8))
+            for component in range(1, count):
+                if stats[component, cv2.CC_STAT_AREA] < MIN_REGION_SHARE * small.size:
+                    continue
+                found.append(_seen(name, head, components == component, centroids[component], small_depth,
+                                   intrinsics))
+    return tuple(found)
+
+
+def _seen(name: str, head: str, region: np.ndarray, centroid: np.ndarray, small_depth: np.ndarray | None,
+          intrinsics: CameraIntrinsics) -> SeenObject:
+    x = centroid[0] * GRID
+    bearing = float(np.degrees(np.arctan((x - intrinsics.cx) / intrinsics.fx)))
+    distance = None
+    if small_depth is not None:
+        values = small_depth[region & (small_depth > 0)]
+        distance = float(np.percentile(values, 25)) if values.size else None  # glass things: depth passes through
+    central = CENTRAL[0] * intrinsics.width <= x <= CENTRAL[1] * intrinsics.width
+    return SeenObject(name, head, float(region.mean()), bearing, distance, bool(central))
+
+
+def _camera_up(pose: Pose | None) -> np.ndarray:
+    """World up in camera coordinates; without a pose, the camera is taken as level (up is -y)."""
+    if pose is None:
+        return np.array([0.0, -1.0, 0.0], np.float32)
+    return (pose.rotation.T @ np.array([0.0, 0.0, 1.0])).astype(np.float32)
