@@ -33,6 +33,7 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.RawAudio_pb2 import RawAudio
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+from google.protobuf.struct_pb2 import Struct
 
 from t4t_ar.classes import HEAD_CLASSES
 
@@ -47,6 +48,7 @@ LABELS_PREFIX = "/labels/"
 OVERLAY_TOPIC = "/overlay"
 POINTS_TOPIC = "/points"
 GUIDANCE_TOPIC = "/guidance"
+GUIDANCE_EVENTS_TOPIC = "/guidance/events"
 AUDIO_TOPIC = "/audio"
 
 RGB_FORMAT = "jpeg"
@@ -94,17 +96,25 @@ FRAME_TOPICS: tuple[Topic, ...] = (
 """What `RecordingWriter.write_frame` writes."""
 
 PIPELINE_TOPICS: tuple[Topic, ...] = (
-    Topic(OVERLAY_TOPIC, CompressedImage, "the high-contrast overlay shown to the wearer, JPEG or PNG, frame_id camera",
-          "EncodedImage", "the overlay renderer, via write_message"),
-    Topic(POINTS_TOPIC, PointCloud, "the fused, colourised point cloud with glass surfaces made solid, frame_id world",
-          "Points3D", "fusion, via write_message"),
-    Topic(GUIDANCE_TOPIC, Log, "guidance events (Algorithm 1): the spoken sentence in `message`, urgency as `level`, "
-          "the event kind in `name`", "TextLog", "guidance, via write_message"),
-    Topic(AUDIO_TOPIC, RawAudio, "the speech and earcons played to the user, pcm-s16 little-endian",
-          "no archetype: a raw foxglove.RawAudio:message column", "speech, via write_message"),
+    Topic(OVERLAY_TOPIC, CompressedImage, "the high-contrast overlay shown to the wearer, JPEG, frame_id camera",
+          "EncodedImage", "record.codec.encode_overlay"),
+    Topic(POINTS_TOPIC, PointCloud, "the frame's decimated point cloud in the world frame, glass surfaces made solid, "
+          "coloured by the palette (or RGB); fields x y z, red green blue alpha, label (overlay region id)",
+          "Points3D", "record.points.encode_points"),
+    Topic(GUIDANCE_TOPIC, Log, "guidance events (Algorithm 1): the sentence in `message`, urgency as `level` "
+          "(ERROR obstacle, WARNING glass ahead, INFO announcement), `name` t4t_ar.guidance.<kind>",
+          "TextLog", "record.events.encode_event"),
+    Topic(GUIDANCE_EVENTS_TOPIC, Struct, "the same events with their fields: kind (vibration or speech), text, "
+          "subject, bearing_deg (+ right), distance_m, priority (3 obstacle, 2 glass ahead, 1 announcement); "
+          "the event's time is the log time", "no archetype: a google.protobuf.Struct:message column (JSON text)",
+          "record.events.encode_event"),
+    Topic(AUDIO_TOPIC, RawAudio, "the speech (espeak-ng) and earcons (for vibrations) played to the user, "
+          "pcm-s16 little-endian, stereo panned by the event's bearing; logged with the frame during which it "
+          "was ready", "no archetype: a raw foxglove.RawAudio:message column", "record.events.encode_audio"),
 )
-"""Topics the pipeline adds later through `RecordingWriter.write_message`; a topic under /guidance or /audio
-counts as guidance or audio in `RecordingInfo`."""
+"""Topics `t4t-ar run` adds through `RecordingWriter.write_message`, every one at its frame's time; a topic under
+/guidance or /audio counts as guidance or audio in `RecordingInfo`. /labels/<head> of a run hold the segmenter's
+predictions."""
 
 
 def is_guidance(topic: str) -> bool:
