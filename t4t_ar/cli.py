@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from t4t_ar.cli_run import add_run_parsers, cmd_demo, cmd_run
 from t4t_ar.sources import SOURCE_HELP
 
 USER_ERROR = 2
@@ -118,6 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--batch-size", type=int, default=4, help="default: 4")
     evaluate.add_argument("--json", action="store_true", help="print {head: {pixAcc, mIoU, per_class}}")
     evaluate.add_argument("--sheet", metavar="PNG", help="also draw truth and predictions of a few images here")
+
+    add_run_parsers(commands)
 
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
     info.add_argument("recording", metavar="FILE.mcap")
@@ -502,9 +505,8 @@ def _eval_dataset(args: argparse.Namespace):
 
 
 def cmd_default(_args: argparse.Namespace) -> None:
-    """The main job on its embedded default: for now, the default model's figures."""
-    args = build_parser().parse_args(["model", "info"])
-    cmd_model_info(args)
+    """The main job on its embedded default: the demo (a synthetic walk to a glass door, with the demo weights)."""
+    cmd_demo(build_parser().parse_args(["demo"]))
 
 
 COMMANDS = {
@@ -516,6 +518,8 @@ COMMANDS = {
     ("info", None): cmd_info,
     ("train", None): cmd_train,
     ("eval", None): cmd_eval,
+    ("run", None): cmd_run,
+    ("demo", None): cmd_demo,
     ("palette", "list"): cmd_palette_list,
     ("palette", "check"): cmd_palette_check,
     ("palette", "preview"): cmd_palette_preview,

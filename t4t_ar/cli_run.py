@@ -1,0 +1,187 @@
+"""`t4t-ar run` and `t4t-ar demo`: the perception pipeline from a source to an AR recording."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from t4t_ar.sources import SOURCE_HELP, SYNTHETIC_PREFIX
+
+DEMO_SCENE = "corridor-glass-door"
+DEMO_FRAMES = 150
+DEMO_OUTPUT = "t4t-ar-demo.mcap"
+RUN_OUTPUT = "t4t-ar-run.mcap"
+
+
+def add_run_parsers(commands: argparse._SubParsersAction) -> None:
+    """The run and demo subcommands."""
+    run = commands.add_parser("run", help="the perception pipeline: segment, analyse, guide, fuse, record")
+    run.add_argument("source", metavar="SOURCE", help=SOURCE_HELP)
+    run.add_argument("-o", "--output", help=f"the .mcap to write (default: {RUN_OUTPUT}, numbered if taken)")
+    run.add_argument("--force", action="store_true", help="replace the output file if it exists")
+    run.add_argument("--frames", type=int, help="frames to process (synthetic: to render, default 90)")
+    run.add_argument("--seed", type=int, default=0, help="seed of a synthetic scene (default: 0)")
+    run.add_argument("--glass-depth", default="through", choices=("through", "missing"),
+                     help="synthetic depth on glass (default: through)")
+    run.add_argument("--depth-scale", type=float, help="depth PNG units a metre (default: 5000 TUM, 1000 plain)")
+    _add_pipeline_options(run)
+
+    demo = commands.add_parser("demo", help=f"synthesise {DEMO_SCENE}, run the pipeline with the bundled demo "
+                               "weights, and print the command to view it")
+    demo.add_argument("-o", "--output", help=f"the .mcap to write (default: {DEMO_OUTPUT}, numbered if taken)")
+    demo.add_argument("--force", action="store_true", help="replace the output file if it exists")
+    demo.add_argument("--frames", type=int, default=DEMO_FRAMES, help=f"frames (default: {DEMO_FRAMES})")
+    demo.add_argument("--seed", type=int, default=0, help="scene seed (default: 0)")
+    _add_pipeline_options(demo)
+
+
+def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--segmenter", default="onnxruntime", choices=("onnxruntime", "torch", "oracle"),
+                        help="onnxruntime (default), torch, or oracle (the source's ground-truth labels)")
+    parser.add_argument("--weights", help="checkpoint (default: the bundled demo weights)")
+    parser.add_argument("--palette", default="high-contrast", help="overlay palette name or file")
+    parser.add_argument("--interval", type=float, default=2.0, help="seconds between announcements (default: 2)")
+    parser.add_argument("--segment-every", type=int, default=1, help="segment every K-th frame (default: 1)")
+    parser.add_argument("--colour-by", default="palette", choices=("palette", "rgb"),
+                        help="point cloud colours (default: palette)")
+    parser.add_argument("--ply", metavar="MAP.ply", help="also write the voxel world map as PLY")
+    parser.add_argument("--threads", type=int, help="network threads (default: all cores)")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def cmd_run(args: argparse.Namespace) -> None:
+    from t4t_ar.sources import open_source
+
+    output = _output(args.output, RUN_OUTPUT, args.force)
+    source = open_source(args.source, frames=args.frames, seed=args.seed, depth_scale=args.depth_scale,
+                         glass_depth=args.glass_depth)
+    _run(source, output, args)
+
+
+def cmd_demo(args: argparse.Namespace) -> None:
+    from t4t_ar.sources import open_source
+
+    output = _output(args.output, DEMO_OUTPUT, args.force)
+    source = open_source(SYNTHETIC_PREFIX + DEMO_SCENE, frames=args.frames, seed=args.seed)
+    _run(source, output, args)
+
+
+def _output(name: str | None, default: str, force: bool) -> Path:
+    """The recording to write: the user's (never replaced without --force), else a free numbered default."""
+    from t4t_ar.cli import UserError
+
+    if name is None:
+        path = Path(default)
+        number = 2
+        while path.exists():
+            path = Path(f"{Path(default).stem}-{number}.mcap")
+            number += 1
+        return path
+    path = Path(name)
+    if path.suffix.lower() != ".mcap":
+        raise UserError(f"{path}: a recording's name must end in .mcap")
+    if path.exists() and not force:
+        raise UserError(f"{path}: already exists (pass --force to replace it)")
+    if not path.parent.is_dir():
+        raise UserError(f"{path.parent}: no such folder for the recording")
+    return path
+
+
+def _run(source, output: Path, args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from t4t_ar.perception.guidance import GuidanceConfig
+    from t4t_ar.perception.segmenter import open_segmenter
+    from t4t_ar.perception.speech import Speaker, SpeechQueue
+    from t4t_ar.pipeline import Pipeline, PipelineOptions, frames_of, run, write_map
+    from t4t_ar.record import RecordingWriter
+    from t4t_ar.render.overlay import OverlayRenderer
+    from t4t_ar.render.palette import load_palette
+
+    options = PipelineOptions(segment_every=args.segment_every, colour_by=args.colour_by)
+    guidance = GuidanceConfig(interval_s=args.interval)
+    palette = load_palette(args.palette)
+    ply = _ply_path(args.ply)
+    segmenter = open_segmenter(args.segmenter, args.weights, args.threads)
+    pipeline = Pipeline(segmenter, OverlayRenderer(palette), guidance, options,
+                        warn=lambda text: tqdm.write(f"t4t-ar: warning: {text}", file=sys.stderr))
+    metadata = {"source": source.description, "segmenter": segmenter.description, "palette": palette.name,
+                "command": "t4t-ar " + " ".join(sys.argv[1:])}
+    bar = _LazyBar(total=source.length, unit="frame", desc=output.name, file=sys.stderr, disable=args.json)
+    try:
+        with source, RecordingWriter(output, metadata=metadata) as writer, SpeechQueue(Speaker()) as speech:
+            try:
+                summary = run(frames_of(source, pipeline), pipeline, writer, speech, on_frame=lambda _: bar.update())
+            except KeyboardInterrupt:
+                bar.close()
+                raise KeyboardInterrupt(f"{output} keeps the {pipeline.summary.frames} frames written") from None
+    finally:
+        bar.close()
+        if pipeline.summary.frames == 0 and output.exists():
+            output.unlink()  # nothing was recorded: leave no empty file behind
+    if summary.frames == 0:
+        from t4t_ar.cli import UserError
+
+        raise UserError(f"{source.description}: no frame could be processed ({summary.skipped[0]})"
+                        if summary.skipped else f"{source.description}: no frames")
+    if ply is not None:
+        write_map(pipeline, ply)
+    if args.json:
+        print(json.dumps({"output": str(output), "source": source.description, "segmenter": segmenter.description,
+                          "ply": str(ply) if ply else None, **summary.as_dict()}, indent=2))
+        return
+    print(describe_summary(summary, output, source.description, segmenter.description, ply))
+
+
+class _LazyBar:
+    """A tqdm bar that appears with the first processed frame, so that an error before it stays one line."""
+
+    def __init__(self, **options) -> None:
+        self.options, self.bar = options, None
+
+    def update(self) -> None:
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(**self.options)
+        self.bar.update()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _ply_path(name: str | None) -> Path | None:
+    from t4t_ar.cli import UserError
+
+    if name is None:
+        return None
+    path = Path(name)
+    if path.suffix.lower() != ".ply":
+        raise UserError(f"{path}: the map's name must end in .ply")
+    if not path.parent.is_dir():
+        raise UserError(f"{path.parent}: no such folder for the map")
+    return path
+
+
+def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Path | None) -> str:
+    """The end-of-run summary: frames, time per stage, what was said, and how to view it."""
+    from t4t_ar.pipeline import STAGES
+
+    lines = [f"wrote {output}: {summary.frames} frames from {source} in {summary.wall_s:.1f} s",
+             f"  segmenter   {segmenter}; {summary.segmented} frames segmented"]
+    if summary.skipped:
+        lines.append(f"  skipped     {len(summary.skipped)} frames (first: {summary.skipped[0]})")
+    times = ", ".join(f"{stage} {summary.mean_ms(stage):.1f}" for stage in STAGES)
+    lines.append(f"  ms a frame  {times}; all but the network {summary.per_frame_ms():.1f}")
+    spoken, vibrations = summary.events.get("speech", 0), summary.events.get("vibration", 0)
+    lines.append(f"  guidance    {spoken} spoken, {vibrations} vibrations; {summary.audio_clips} audio clips")
+    for text in summary.spoken[:8]:
+        lines.append(f"              \"{text}\"")
+    if len(summary.spoken) > 8:
+        lines.append(f"              ... and {len(summary.spoken) - 8} more")
+    lines.append(f"  world map   {summary.map_voxels} voxels" + (f", written to {ply}" if ply else ""))
+    lines.append(f"view it with: t4t-ar view {output}")
+    return "\n".join(lines)

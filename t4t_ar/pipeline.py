@@ -1,0 +1,264 @@
+"""The perception pipeline: frames in, an AR recording out (segmentation, scene analysis, guidance with speech,
+fusion, overlays), with the time each stage took.
+
+Per frame: segment (every k-th frame; the latest labels are reused in between), analyse, guide, fuse, draw the
+overlay, record. Speech is synthesised on a background thread and recorded with the frame during which it is
+ready. A frame that fails is reported and skipped; the recording stays valid whatever happens.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from t4t_ar.frames import Pose, RGBDFrame
+from t4t_ar.perception.fusion import PointCloud, VoxelMap, frame_cloud
+from t4t_ar.perception.guidance import SPEECH, FeedbackEvent, Guide, GuidanceConfig
+from t4t_ar.perception.poses import PoseTracker
+from t4t_ar.perception.scene import SceneAnalyser, SceneAnalysis
+from t4t_ar.perception.segmentation import Segmentation
+from t4t_ar.perception.segmenter import Segmenter, SegmenterError
+from t4t_ar.perception.speech import SpeechQueue
+from t4t_ar.record.codec import encode_overlay
+from t4t_ar.record.events import encode_audio, encode_event
+from t4t_ar.record.points import encode_points
+from t4t_ar.record.schema import AUDIO_TOPIC, OVERLAY_TOPIC, POINTS_TOPIC
+from t4t_ar.record.writer import RecordingWriter
+from t4t_ar.render.overlay import OverlayRenderer
+
+STAGES = ("segment", "analyse", "guide", "fuse", "overlay", "record")
+"""The stages whose time a run reports, in the order they run."""
+
+
+@dataclass(frozen=True)
+class PipelineOptions:
+    """How a run works: how often to segment, how clouds are made and coloured, what to warn about."""
+
+    segment_every: int = 1
+    cloud_stride: int = 8
+    colour_by: str = "palette"
+    map_voxel_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        if self.segment_every < 1:
+            raise ValueError(f"--segment-every {self.segment_every} must be at least 1")
+        if self.cloud_stride < 1:
+            raise ValueError(f"point cloud stride {self.cloud_stride} must be at least 1")
+        if self.colour_by not in ("palette", "rgb"):
+            raise ValueError(f"--colour-by {self.colour_by!r}: choose palette or rgb")
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """Everything the pipeline made of one frame."""
+
+    frame: RGBDFrame
+    segmentation: Segmentation
+    analysis: SceneAnalysis
+    events: list[FeedbackEvent]
+    overlay: np.ndarray
+    cloud: PointCloud | None
+    world_from_camera: np.ndarray
+
+
+@dataclass
+class RunSummary:
+    """What a run did: frames, skipped frames and why, time per stage, events."""
+
+    frames: int = 0
+    segmented: int = 0
+    skipped: list[str] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=lambda: defaultdict(float))
+    events: dict[str, int] = field(default_factory=lambda: defaultdict(int))
+    spoken: list[str] = field(default_factory=list)
+    audio_clips: int = 0
+    map_voxels: int = 0
+    wall_s: float = 0.0
+    warnings: list[str] = field(default_factory=list)
+
+    def mean_ms(self, stage: str) -> float:
+        """Mean milliseconds a frame of `stage` (segment: per segmented frame)."""
+        count = self.segmented if stage == "segment" else self.frames
+        return 1000 * self.seconds.get(stage, 0.0) / count if count else 0.0
+
+    def per_frame_ms(self) -> float:
+        """Mean milliseconds a frame of every stage but the network."""
+        return sum(self.mean_ms(stage) for stage in STAGES if stage != "segment")
+
+    def as_dict(self) -> dict:
+        """Plain values, for JSON."""
+        return {
+            "frames": self.frames, "segmented": self.segmented, "skipped": list(self.skipped),
+            "mean_ms": {stage: round(self.mean_ms(stage), 3) for stage in STAGES},
+            "per_frame_ms_without_network": round(self.per_frame_ms(), 3),
+            "events": dict(self.events), "spoken": list(self.spoken), "audio_clips": self.audio_clips,
+            "map_voxels": self.map_voxels, "wall_s": round(self.wall_s, 3), "warnings": list(self.warnings),
+        }
+
+
+class Pipeline:
+    """Segmenter, scene analysis, guidance, fusion and overlay for one stream of frames."""
+
+    def __init__(self, segmenter: Segmenter, renderer: OverlayRenderer,
+                 guidance: GuidanceConfig = GuidanceConfig(), options: PipelineOptions = PipelineOptions(),
+                 warn: Callable[[str], None] | None = None) -> None:
+        self.segmenter, self.renderer, self.options = segmenter, renderer, options
+        self.analyser = SceneAnalyser()
+        self.guide = Guide(guidance)
+        self.poses = PoseTracker()
+        self.map = VoxelMap(options.map_voxel_m)
+        self.summary = RunSummary()
+        self.warn = warn or (lambda text: print(f"t4t-ar: warning: {text}", file=sys.stderr))
+        self._latest: Segmentation | None = None
+        self._colour_table = renderer.tables.colour if options.colour_by == "palette" else None
+        self._warned_no_depth = False
+
+    def process(self, frame: RGBDFrame, index: int) -> FrameResult:
+        """Every stage but recording, for frame `index` of the stream."""
+        timer = _Timer(self.summary.seconds)
+        if self._latest is None or index % self.options.segment_every == 0:
+            with timer("segment"):
+                self._latest = self.segmenter.segment(frame)
+            self.summary.segmented += 1
+        segmentation = self._latest
+        with timer("analyse"):
+            analysis = self.analyser.analyse(frame, segmentation)
+        if not analysis.has_depth:
+            self._no_depth()
+        with timer("guide"):
+            events = self.guide.update(analysis)
+        with timer("fuse"):
+            world_from_camera = self.poses.pose(frame, analysis.depth)
+            cloud = None
+            if analysis.depth is not None:
+                regions = self.renderer.regions(segmentation.labels)
+                cloud = frame_cloud(analysis.depth, frame.intrinsics, world_from_camera, frame.rgb, regions,
+                                    self._colour_table, stride=self.options.cloud_stride)
+                self.map.integrate(cloud)
+        with timer("overlay"):
+            overlay = self.renderer.render(frame.rgb, segmentation.labels, analysis.depth)
+        return FrameResult(frame, segmentation, analysis, events, overlay, cloud, world_from_camera)
+
+    def _no_depth(self) -> None:
+        if not self._warned_no_depth:
+            self._warned_no_depth = True
+            text = "frames without depth: guidance gives no obstacle distances and glass is not filled"
+            self.summary.warnings.append(text)
+            self.warn(text)
+
+
+class _Timer:
+    """Adds the time of a `with timer(stage):` block to a stage's total."""
+
+    def __init__(self, totals: dict[str, float]) -> None:
+        self.totals = totals
+        self._stage = ""
+        self._start = 0.0
+
+    def __call__(self, stage: str) -> _Timer:
+        self._stage = stage
+        return self
+
+    def __enter__(self) -> None:
+        self._start = time.perf_counter()
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.totals[self._stage] += time.perf_counter() - self._start
+
+
+def record_result(writer: RecordingWriter, result: FrameResult, speech: SpeechQueue) -> int:
+    """Writes one frame's recording messages; returns the number of audio clips written with it."""
+    frame = result.frame
+    pose = frame.pose or Pose(result.world_from_camera)
+    writer.write_frame(dataclasses.replace(frame, pose=pose, labels=result.segmentation.labels))
+    stamp = frame.timestamp_ns
+    writer.write_message(OVERLAY_TOPIC, encode_overlay(result.overlay, stamp), stamp)
+    if result.cloud is not None and len(result.cloud.points):
+        writer.write_message(POINTS_TOPIC, encode_points(result.cloud, stamp), stamp)
+    for event in result.events:
+        for topic, message in encode_event(event):
+            writer.write_message(topic, message, stamp)
+        speech.submit(event)
+    return write_audio(writer, speech.ready(), stamp)
+
+
+def write_audio(writer: RecordingWriter, clips: Iterable, stamp: int) -> int:
+    """Writes finished speech and earcons at time `stamp`; returns how many."""
+    count = 0
+    for _event, clip in clips:
+        writer.write_message(AUDIO_TOPIC, encode_audio(clip, stamp), stamp)
+        count += 1
+    return count
+
+
+def run(frames: Iterable[RGBDFrame], pipeline: Pipeline, writer: RecordingWriter, speech: SpeechQueue,
+        on_frame: Callable[[FrameResult], None] | None = None) -> RunSummary:
+    """Runs the pipeline over `frames` into `writer`; a failing frame is reported and skipped.
+
+    The caller closes the writer; an interruption (Ctrl-C) leaves every frame written so far readable.
+    """
+    summary = pipeline.summary
+    start = time.perf_counter()
+    last_stamp = None
+    try:
+        for index, frame in enumerate(frames):
+            try:
+                result = pipeline.process(frame, index)
+                with _Timer(summary.seconds)("record"):
+                    summary.audio_clips += record_result(writer, result, speech)
+            except SegmenterError:
+                raise
+            except Exception as error:  # one bad frame must not end the run or damage the recording
+                summary.skipped.append(f"frame {index}: {type(error).__name__}: {error}")
+                pipeline.warn(f"frame {index} skipped ({type(error).__name__}: {error})")
+                continue
+            last_stamp = frame.timestamp_ns
+            summary.frames += 1
+            _count_events(summary, result.events)
+            if on_frame is not None:
+                on_frame(result)
+    finally:
+        if last_stamp is not None:
+            summary.audio_clips += write_audio(writer, speech.drain(), last_stamp)
+        summary.map_voxels = len(pipeline.map)
+        summary.wall_s = time.perf_counter() - start
+    return summary
+
+
+def _count_events(summary: RunSummary, events: list[FeedbackEvent]) -> None:
+    for event in events:
+        summary.events[event.kind] += 1
+        if event.kind == SPEECH:
+            summary.spoken.append(event.text)
+
+
+def write_map(pipeline: Pipeline, path: Path) -> Path:
+    """The voxel world map as a PLY file."""
+    from t4t_ar.perception.fusion import write_ply
+
+    return write_ply(pipeline.map.cloud(), path)
+
+
+def frames_of(source, pipeline: Pipeline) -> Iterable[RGBDFrame]:
+    """The source's frames; a folder's unreadable frame is reported and skipped instead of ending the run."""
+    from t4t_ar.sources import LimitedSource
+    from t4t_ar.sources.base import SourceError
+
+    inner = source.source if isinstance(source, LimitedSource) else source
+    read = getattr(inner, "read", None)
+    if read is None or source.length is None:
+        yield from source
+        return
+    for index in range(source.length):
+        try:
+            yield read(index)
+        except SourceError as error:
+            pipeline.summary.skipped.append(f"frame {index}: {error}")
+            pipeline.warn(f"frame {index} skipped ({error})")

@@ -1,0 +1,215 @@
+"""`t4t-ar run` and `t4t-ar demo` as a user runs them: real sources, real recordings, checked by Rerun too."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+
+import cv2
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+
+from cli_runner import SCRIPT, assert_user_error, t4t_ar
+from t4t_ar.classes import OVERLAY_CLASSES
+from t4t_ar.perception.fusion import read_ply
+from t4t_ar.record import RecordingReader
+from t4t_ar.record.events import decode_audio, decode_event
+from t4t_ar.sources.synthetic import SyntheticSource
+
+RERUN = SCRIPT.with_name("rerun")
+PIPELINE_TOPICS = {"/overlay", "/points", "/guidance", "/guidance/events", "/audio"}
+
+
+def _messages(path, topic):
+    with open(path, "rb") as file:
+        reader = make_reader(file, decoder_factories=[DecoderFactory()])
+        return [(message.log_time, decoded) for _, _, message, decoded in reader.iter_decoded_messages(topics=[topic])]
+
+
+def _rerun_check(path):
+    check = subprocess.run([str(RERUN), "mcap", "check", str(path)], capture_output=True, text=True)
+    assert check.returncode == 0, check.stdout + check.stderr
+
+
+@pytest.fixture(scope="module")
+def oracle_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("run")
+    out, ply = folder / "corridor.mcap", folder / "map.ply"
+    result = t4t_ar("run", "synthetic:corridor-glass-door", "--frames", "60", "--segmenter", "oracle",
+                    "-o", str(out), "--ply", str(ply), "--json")
+    assert result.returncode == 0, result.stderr
+    return out, ply, json.loads(result.stdout)
+
+
+def test_a_run_records_every_frame_with_the_pipelines_topics(oracle_run):
+    out, _, summary = oracle_run
+    assert summary["frames"] == 60 and summary["segmented"] == 60 and not summary["skipped"]
+    info = json.loads(t4t_ar("info", str(out), "--json").stdout)
+    assert info["frames"] == 60 and info["has_guidance"] and info["has_audio"]
+    assert PIPELINE_TOPICS <= set(info["topics"])
+    assert info["topics"]["/overlay"] == 60 and info["topics"]["/points"] == 60
+    _rerun_check(out)
+
+
+def test_the_oracle_run_records_the_true_labels(oracle_run):
+    out, _, _ = oracle_run
+    source = SyntheticSource("corridor-glass-door", frames=60)
+    with RecordingReader(out) as reader:
+        for index in (0, 59):
+            recorded, truth = reader.frame(index), source.frame(index)
+            assert np.array_equal(recorded.labels["transparent"], truth.labels["transparent"])
+            assert np.allclose(recorded.pose.world_from_camera, truth.pose.world_from_camera, atol=1e-6)
+
+
+def test_the_glass_door_is_announced_and_spoken(oracle_run):
+    out, _, summary = oracle_run
+    events = [decode_event(struct, stamp) for stamp, struct in _messages(out, "/guidance/events")]
+    assert any(event.subject == "glass door" and event.kind == "speech" for event in events)
+    assert summary["events"]["speech"] == sum(event.kind == "speech" for event in events)
+    assert summary["spoken"] == [event.text for event in events if event.kind == "speech"]
+    clips = [decode_audio(message) for _, message in _messages(out, "/audio")]
+    assert len(clips) == summary["audio_clips"] == len(events)  # speech and earcons alike
+    speech = [clip for clip in clips if clip.duration_s > 0.5]
+    assert speech and all(clip.channels == 2 and clip.sample_rate == 22050 for clip in speech)
+    assert max(np.abs(clip.samples).max() for clip in speech) > 1000
+
+
+def test_the_overlay_and_points_show_the_glass_door(oracle_run):
+    out, ply, _ = oracle_run
+    stamp, overlay = _messages(out, "/overlay")[-1]
+    picture = cv2.imdecode(np.frombuffer(overlay.data, np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1]
+    with RecordingReader(out) as reader:
+        last = reader.frame(len(reader) - 1)
+    assert picture.shape == last.rgb.shape and not np.array_equal(picture, last.rgb)
+    world_map = read_ply(ply)
+    door_id = 1 + OVERLAY_CLASSES.index("glass door")
+    door_points = world_map.points[world_map.labels == door_id]
+    assert len(door_points) > 100
+    assert np.median(np.abs(door_points[:, 1] - 10.0)) < 0.1  # the glass door stands at y = 10 m, made solid
+
+
+def test_the_summary_reports_the_time_of_every_stage(oracle_run):
+    _, _, summary = oracle_run
+    assert set(summary["mean_ms"]) == {"segment", "analyse", "guide", "fuse", "overlay", "record"}
+    assert all(value > 0 for value in summary["mean_ms"].values())
+    without_network = sum(value for stage, value in summary["mean_ms"].items() if stage != "segment")
+    assert summary["per_frame_ms_without_network"] == pytest.approx(without_network, abs=0.01)
+
+
+def test_a_run_with_the_demo_weights_on_onnxruntime(tmp_path):
+    out = tmp_path / "net.mcap"
+    result = t4t_ar("run", "synthetic:corridor-glass-door", "--frames", "8", "--segment-every", "2",
+                    "-o", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert "onnxruntime" in summary["segmenter"] and "demo weights trained on synthetic scenes" in summary["segmenter"]
+    assert summary["frames"] == 8 and summary["segmented"] == 4
+    truth = SyntheticSource("corridor-glass-door", frames=8).frame(6)
+    with RecordingReader(out) as reader:
+        predicted = reader.frame(6).labels["transparent"]
+    assert (predicted == truth.labels["transparent"]).mean() > 0.9
+    _rerun_check(out)
+
+
+def _rgb_only_folder(folder, frames=6):
+    """A plain folder of colour images and labels from a synthetic walk, without depth/."""
+    source = SyntheticSource("corridor-glass-door", frames=frames, width=320, height=240)
+    for sub in ("color", "labels/transparent", "labels/general"):
+        (folder / sub).mkdir(parents=True)
+    for index, frame in enumerate(source):
+        cv2.imwrite(str(folder / f"color/{index:05d}.png"), frame.rgb[:, :, ::-1])
+        for head in ("transparent", "general"):
+            cv2.imwrite(str(folder / f"labels/{head}/{index:05d}.png"), frame.labels[head])
+    k = source.intrinsics
+    (folder / "intrinsics.json").write_text(json.dumps(k.as_dict()))
+
+
+def test_frames_without_depth_warn_once_and_still_guide(tmp_path):
+    _rgb_only_folder(tmp_path / "walk")
+    out = tmp_path / "rgb.mcap"
+    result = t4t_ar("run", str(tmp_path / "walk"), "--segmenter", "oracle", "-o", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.count("without depth") == 1 and "Traceback" not in result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["frames"] == 6 and summary["events"].get("vibration", 0) == 0
+    events = [decode_event(struct, stamp) for stamp, struct in _messages(out, "/guidance/events")]
+    assert any(event.subject == "glass door" for event in events)
+    assert all(event.distance_m is None for event in events)
+    _rerun_check(out)
+
+
+def test_a_frame_that_fails_is_skipped_and_the_recording_stays_valid(tmp_path):
+    _rgb_only_folder(tmp_path / "walk")
+    (tmp_path / "walk/color/00003.png").write_bytes(b"not a picture")
+    out = tmp_path / "damaged.mcap"
+    result = t4t_ar("run", str(tmp_path / "walk"), "--segmenter", "oracle", "-o", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["frames"] == 5 and len(summary["skipped"]) == 1 and "00003.png" in summary["skipped"][0]
+    assert "frame 3 skipped" in result.stderr
+    with RecordingReader(out) as reader:
+        assert len(reader) == 5
+    _rerun_check(out)
+
+
+def test_the_oracle_without_labels_is_one_line_and_leaves_no_file(tmp_path):
+    folder = tmp_path / "walk"
+    _rgb_only_folder(folder)
+    for head in ("transparent", "general"):
+        for path in (folder / "labels" / head).iterdir():
+            path.unlink()
+    out = tmp_path / "nothing.mcap"
+    assert_user_error(t4t_ar("run", str(folder), "--segmenter", "oracle", "-o", str(out)),
+                      "oracle segmenter needs ground-truth labels")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args, fragments", [
+    (["run", "nowhere/at/all"], ["nowhere/at/all: no such file or folder", "synthetic:SCENE", "realsense"]),
+    (["run", "synthetic:moon-base"], ["unknown synthetic scene 'moon-base'", "corridor-glass-door"]),
+    (["run", "synthetic:corridor-glass-door", "--weights", "missing.pt"], ["missing.pt: no such checkpoint"]),
+    (["run", "synthetic:corridor-glass-door", "--palette", "no-such-palette"], ["no-such-palette"]),
+    (["run", "synthetic:corridor-glass-door", "--segment-every", "0"], ["--segment-every 0 must be at least 1"]),
+    (["run", "synthetic:corridor-glass-door", "-o", "out.txt"], ["out.txt: a recording's name must end in .mcap"]),
+    (["run", "synthetic:corridor-glass-door", "--ply", "map.obj"], ["map.obj: the map's name must end in .ply"]),
+])
+def test_run_mistakes_get_one_line(tmp_path, args, fragments):
+    assert_user_error(t4t_ar(*args), *fragments)
+
+
+def test_an_existing_output_is_not_replaced(tmp_path):
+    out = tmp_path / "taken.mcap"
+    out.write_bytes(b"precious")
+    assert_user_error(t4t_ar("run", "synthetic:corridor-glass-door", "-o", str(out)), "already exists")
+    assert out.read_bytes() == b"precious"
+
+
+def test_an_interrupted_run_keeps_a_readable_recording(tmp_path):
+    out = tmp_path / "long.mcap"
+    command = [str(SCRIPT), "run", "synthetic:glass-wall-lobby", "--frames", "900", "--segmenter", "oracle",
+               "-o", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 1_500_000):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "interrupted" in stderr and "keeps the" in stderr and "Traceback" not in stderr
+    _rerun_check(out)
+    info = json.loads(t4t_ar("info", str(out), "--json").stdout)
+    assert info["recovered"] is False and 0 < info["frames"] < 900 and info["topics"]["/overlay"] == info["frames"]
+
+
+def test_the_demo_walks_to_the_glass_door_and_says_how_to_view_it(tmp_path):
+    out = tmp_path / "demo.mcap"
+    result = t4t_ar("demo", "--frames", "12", "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    assert f"t4t-ar view {out}" in result.stdout
+    assert "demo weights trained on synthetic scenes" in result.stdout
+    assert "glass door" in result.stdout
+    _rerun_check(out)
