@@ -3,7 +3,9 @@
 Frames are rendered (and segmented) first and kept in memory, so that the timed loop runs alone on the cores,
 as it does on a live camera; segmentation comes from the oracle or the demo weights (--segmenter). Then every
 frame goes through scene analysis, guidance, fusion, the overlay and the recorder (to a temporary MCAP, speech
-synthesised in the background as in a run). Usage:
+synthesised in the background as in a run), through the same `pipeline.run` as `t4t-ar run`. Reported: each
+stage's mean time a frame (recording runs on its own thread, alongside the next frame's work) and the wall-clock
+time a frame. Usage:
   .venv/bin/python benchmarks/pipeline_speed.py [--scene corridor-glass-door] [--frames 90] [--size 640x480]
       [--segmenter oracle|onnxruntime] [--json]
 """
@@ -22,7 +24,7 @@ from tqdm import tqdm
 
 from t4t_ar.perception.segmenter import open_segmenter
 from t4t_ar.perception.speech import Speaker, SpeechQueue
-from t4t_ar.pipeline import STAGES, Pipeline, record_result
+from t4t_ar.pipeline import STAGES, Pipeline, run
 from t4t_ar.record import RecordingWriter
 from t4t_ar.render.overlay import OverlayRenderer
 from t4t_ar.render.palette import load_palette
@@ -57,33 +59,28 @@ def main() -> int:
     network = open_segmenter(args.segmenter)
     segmentations = [network.segment(frame) for frame in tqdm(frames, desc="segmenting", file=sys.stderr)]
     pipeline = Pipeline(_FixedSegmenter(segmentations), OverlayRenderer(load_palette("high-contrast")))
-    per_frame = {stage: [] for stage in STAGES if stage != "segment"}
+    finished: list[float] = []
     with tempfile.TemporaryDirectory() as folder, \
             RecordingWriter(Path(folder) / "bench.mcap") as writer, SpeechQueue(Speaker()) as speech:
-        for index, frame in enumerate(tqdm(frames, desc="timing", file=sys.stderr)):
-            before = dict(pipeline.summary.seconds)
-            result = pipeline.process(frame, index)
-            start = time.perf_counter()
-            record_result(writer, result, speech)
-            pipeline.summary.seconds["record"] += time.perf_counter() - start
-            for stage in per_frame:
-                per_frame[stage].append(1000 * (pipeline.summary.seconds[stage] - before.get(stage, 0.0)))
-        speech.drain()
+        run(tqdm(frames, desc="timing", file=sys.stderr), pipeline, writer, speech,
+            on_frame=lambda _: finished.append(time.perf_counter()))
+    summary = pipeline.summary
+    intervals = 1000 * np.diff(finished)
     report = {"scene": args.scene, "size": f"{width}x{height}", "frames": args.frames, "segmenter": args.segmenter,
-              "median_ms": {stage: round(float(np.median(times)), 2) for stage, times in per_frame.items()},
-              "mean_ms": {stage: round(float(np.mean(times)), 2) for stage, times in per_frame.items()}}
-    totals = np.sum([times for times in per_frame.values()], axis=0)
-    report["total_median_ms"] = round(float(np.median(totals)), 2)
-    report["total_mean_ms"] = round(float(np.mean(totals)), 2)
-    report["total_p90_ms"] = round(float(np.percentile(totals, 90)), 2)
+              "mean_ms": {stage: round(summary.mean_ms(stage), 2) for stage in STAGES if stage != "segment"},
+              "wall_ms_per_frame": round(1000 * summary.wall_s / summary.frames, 2),
+              "median_interval_ms": round(float(np.median(intervals)), 2),
+              "p90_interval_ms": round(float(np.percentile(intervals, 90)), 2)}
     if args.json:
         print(json.dumps(report, indent=2))
     else:
         print(f"{args.scene} at {width}x{height}, {args.frames} frames, labels from {args.segmenter}")
-        for stage in per_frame:
-            print(f"  {stage:>8}: median {report['median_ms'][stage]:6.2f} ms, mean {report['mean_ms'][stage]:6.2f} ms")
-        print(f"  all but the network: median {report['total_median_ms']:.2f} ms, mean {report['total_mean_ms']:.2f}, "
-              f"90th percentile {report['total_p90_ms']:.2f}")
+        for stage, value in report["mean_ms"].items():
+            where = " (recorder thread)" if stage == "record" else ""
+            print(f"  {stage:>8}: {value:6.2f} ms a frame{where}")
+        print(f"  wall clock, all but the network: {report['wall_ms_per_frame']:.2f} ms a frame "
+              f"(between frames: median {report['median_interval_ms']:.2f}, 90th percentile "
+              f"{report['p90_interval_ms']:.2f})")
     return 0
 
 

@@ -2,8 +2,9 @@
 fusion, overlays), with the time each stage took.
 
 Per frame: segment (every k-th frame; the latest labels are reused in between), analyse, guide, fuse, draw the
-overlay, record. Speech is synthesised on a background thread and recorded with the frame during which it is
-ready. A frame that fails is reported and skipped; the recording stays valid whatever happens.
+overlay, record. Recording runs on a background thread, one frame behind, and speech is synthesised on another
+and recorded with the frame during which it is ready. A frame that fails is reported and skipped; the recording
+stays valid whatever happens.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import dataclasses
 import sys
 import time
 from collections import defaultdict
+from concurrent.futures import Future, ThreadPoolExecutor
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -89,7 +91,8 @@ class RunSummary:
         return 1000 * self.seconds.get(stage, 0.0) / count if count else 0.0
 
     def per_frame_ms(self) -> float:
-        """Mean milliseconds a frame of every stage but the network."""
+        """Mean milliseconds a frame of every stage but the network, added up (recording runs on its own thread
+        alongside the next frame, so the wall-clock time a frame can be less)."""
         return sum(self.mean_ms(stage) for stage in STAGES if stage != "segment")
 
     def as_dict(self) -> dict:
@@ -99,7 +102,9 @@ class RunSummary:
             "mean_ms": {stage: round(self.mean_ms(stage), 3) for stage in STAGES},
             "per_frame_ms_without_network": round(self.per_frame_ms(), 3),
             "events": dict(self.events), "spoken": list(self.spoken), "audio_clips": self.audio_clips,
-            "map_voxels": self.map_voxels, "wall_s": round(self.wall_s, 3), "warnings": list(self.warnings),
+            "map_voxels": self.map_voxels, "wall_s": round(self.wall_s, 3),
+            "wall_ms_per_frame": round(1000 * self.wall_s / self.frames, 3) if self.frames else None,
+            "warnings": list(self.warnings),
         }
 
 
@@ -206,30 +211,75 @@ def run(frames: Iterable[RGBDFrame], pipeline: Pipeline, writer: RecordingWriter
     """
     summary = pipeline.summary
     start = time.perf_counter()
-    last_stamp = None
+    recorder = _Recorder(writer, speech, pipeline, on_frame)
     try:
         for index, frame in enumerate(frames):
             try:
                 result = pipeline.process(frame, index)
-                with _Timer(summary.seconds)("record"):
-                    summary.audio_clips += record_result(writer, result, speech)
             except SegmenterError:
                 raise
             except Exception as error:  # one bad frame must not end the run or damage the recording
-                summary.skipped.append(f"frame {index}: {type(error).__name__}: {error}")
-                pipeline.warn(f"frame {index} skipped ({type(error).__name__}: {error})")
+                _skip(pipeline, index, error)
                 continue
-            last_stamp = frame.timestamp_ns
-            summary.frames += 1
-            _count_events(summary, result.events)
-            if on_frame is not None:
-                on_frame(result)
+            recorder.submit(index, result)
     finally:
-        if last_stamp is not None:
-            summary.audio_clips += write_audio(writer, speech.drain(), last_stamp)
+        recorder.close()
         summary.map_voxels = len(pipeline.map)
         summary.wall_s = time.perf_counter() - start
     return summary
+
+
+def _skip(pipeline: Pipeline, index: int, error: Exception) -> None:
+    pipeline.summary.skipped.append(f"frame {index}: {type(error).__name__}: {error}")
+    pipeline.warn(f"frame {index} skipped ({type(error).__name__}: {error})")
+
+
+class _Recorder:
+    """Records results on a background thread, one frame in flight, so that writing a frame (JPEG and zstd, which
+    release the GIL) overlaps the work on the next one; the summary counts a frame once it is written."""
+
+    def __init__(self, writer: RecordingWriter, speech: SpeechQueue, pipeline: Pipeline,
+                 on_frame: Callable[[FrameResult], None] | None) -> None:
+        self.writer, self.speech, self.pipeline, self.on_frame = writer, speech, pipeline, on_frame
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="recorder")
+        self._pending: tuple[int, FrameResult, Future[int]] | None = None
+        self._last_stamp: int | None = None
+
+    def submit(self, index: int, result: FrameResult) -> None:
+        """Queues one frame's messages, after the previous frame's are written."""
+        self.wait()
+        self._pending = (index, result, self._pool.submit(self._record, result))
+
+    def wait(self) -> None:
+        """Waits for the frame in flight and counts it (or reports it skipped)."""
+        if self._pending is None:
+            return
+        index, result, future = self._pending
+        self._pending = None
+        summary = self.pipeline.summary
+        try:
+            summary.audio_clips += future.result()
+        except Exception as error:  # a frame that cannot be written is skipped; the file stays valid
+            _skip(self.pipeline, index, error)
+            return
+        self._last_stamp = result.frame.timestamp_ns
+        summary.frames += 1
+        _count_events(summary, result.events)
+        if self.on_frame is not None:
+            self.on_frame(result)
+
+    def close(self) -> None:
+        """Writes the frame in flight and the speech still being synthesised, then stops the thread."""
+        try:
+            self.wait()
+        finally:
+            if self._last_stamp is not None:
+                self.pipeline.summary.audio_clips += write_audio(self.writer, self.speech.drain(), self._last_stamp)
+            self._pool.shutdown(wait=True)
+
+    def _record(self, result: FrameResult) -> int:
+        with _Timer(self.pipeline.summary.seconds)("record"):
+            return record_result(self.writer, result, self.speech)
 
 
 def _count_events(summary: RunSummary, events: list[FeedbackEvent]) -> None:

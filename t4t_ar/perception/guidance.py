@@ -218,13 +218,21 @@ class Guide:
         self._frames += 1
 
     def _announcement(self, analysis: SceneAnalysis) -> list[FeedbackEvent]:
-        """At most one: the first of steps 2-4's candidates that the repetition rule lets through."""
-        candidates = (*self._stuff_candidates(analysis), *self._direction_candidates(analysis),
-                      *self._object_candidates(analysis))
+        """At most one: the first of steps 2-4's candidates that the repetition rule lets through, where
+        transparent stuff not spoken of lately goes before a repeat of another (a glass door set in a glass wall
+        is named before the wall is named again)."""
+        stuff = list(self._stuff_candidates(analysis))
+        fresh = [event for event in stuff if not self._recently_spoken(event)]
+        candidates = (*fresh, *(event for event in stuff if event not in fresh),
+                      *self._direction_candidates(analysis), *self._object_candidates(analysis))
         for candidate in candidates:
             if self._speak_if_new(candidate):
                 return [candidate]
         return []
+
+    def _recently_spoken(self, event: FeedbackEvent) -> bool:
+        last = self._spoken.get(event.subject)
+        return last is not None and event.timestamp_ns - last[0] < round(self.config.repeat_after_s * 1e9)
 
     def _stuff_candidates(self, analysis: SceneAnalysis) -> Iterator[FeedbackEvent]:
         """Transparent stuff over trans_share, largest first: the largest is Algorithm 1's step 2; the others

@@ -1,8 +1,9 @@
 """Scene analysis: the walkable path corrected by glass, obstacles from depth, and glass made solid.
 
-Glass: each connected window / glass door / glass wall region gets a plane fitted (open3d RANSAC) to the valid
-depth around its border, where the frame, the wall it sits in, or the mullions are measured; the region's depth
-is then filled with that plane, so a depth camera's view through glass becomes a solid surface in 3D.
+Glass: each connected window / glass door / glass wall region gets a vertical plane fitted (`glass_planes`) to
+the valid depth around its border and on its frame, where the frame, the wall it sits in, or the mullions are
+measured; the region's depth is then filled with that plane, so a depth camera's view through glass becomes a
+solid surface in 3D.
 """
 
 from __future__ import annotations
@@ -11,12 +12,12 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import open3d as o3d
 
 from t4t_ar.classes import (
     HEAD_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES, TRANSPARENT_STUFF, TRANSPARENT_THINGS,
 )
 from t4t_ar.frames import CameraIntrinsics, Pose, RGBDFrame
+from t4t_ar.perception.glass_planes import TOLERANCE_M, Plane, fit_glass_plane, plane_evidence, shared_plane
 from t4t_ar.perception.segmentation import HeadSegmentation, Segmentation
 
 GLASS_CLASSES: tuple[str, ...] = tuple(name for name in TRANS10K_CLASSES if name in TRANSPARENT_STUFF)
@@ -91,29 +92,9 @@ GRID = 4
 """Regions are found, and planes fitted, on a map this many times smaller than the image: fast, and fine enough."""
 MIN_REGION_SHARE = 0.002
 """A glass or object region needs this share of the image to count."""
-BAND_PX = 2
-"""Width, in grid cells, of the band on each side of a glass region's border that its plane is fitted to."""
-PLANE_TOLERANCE_M = 0.03
-"""RANSAC inlier distance: the sensor's noise at 3 m, plus a frame's thickness."""
-MIN_PLANE_POINTS = 30
-PLANE_ATTEMPTS = 4
-RANSAC_ITERATIONS = 100
-MAX_REGION_POINTS = 600
-NEAR_PERCENTILE = 40
-"""At most MAX_REGION_POINTS of the nearest 40% of a region's points join its border's in the plane fit: the
-frame, mullions and handles are among them, while most of what is seen through the glass is not."""
-MAX_IN_FRONT = 0.1
-"""At most this share of a region's measured points may lie in front of its glass plane."""
-MIN_ON_GLASS = 10
-MIN_FACING = 0.2
-"""A glass plane must face the camera at least this much (the cosine between its normal and the direction of its
-points): the points of one image column, near and far, lie in a vertical plane seen edge-on, which RANSAC would
-otherwise find."""
-NOISE_PER_M2 = 0.0015
-"""A RealSense-like sensor's depth noise: sigma = 0.0015 z^2 metres."""
-"""At least this many of a region's own points (its frame, posts, mullions) must lie on its plane."""
-MAX_VERTICAL_TILT = 0.5
-"""A glass plane's normal may lean this far (sine of 30 degrees) from horizontal; floors and ceilings are not glass."""
+MIN_PLANE_SHARE = 0.02
+"""A glass region needs this share of the image for a plane of its own: a sliver at the edge of the view holds
+too little of its frame, and may only share a neighbour's plane."""
 IN_FRONT_TOLERANCE_M = 0.05
 """Measured depth this much nearer than the glass plane is something in front of the glass and kept."""
 MAX_FILL_M = 15.0
@@ -138,6 +119,8 @@ class _Rays:
     grid: np.ndarray
     x: np.ndarray
     y: np.ndarray
+    small: np.ndarray
+    """The rays of every GRID-th pixel, contiguous."""
 
     @classmethod
     def of(cls, k: CameraIntrinsics) -> _Rays:
@@ -145,7 +128,7 @@ class _Rays:
         y = (np.arange(k.height, dtype=np.float32) - np.float32(k.cy)) / np.float32(k.fy)
         grid = np.empty((k.height, k.width, 3), np.float32)
         grid[..., 0], grid[..., 1], grid[..., 2] = x[None, :], y[:, None], 1.0
-        return cls(k, grid, x, y)
+        return cls(k, grid, x, y, np.ascontiguousarray(grid[::GRID, ::GRID]))
 
     def facing(self, normal, box: tuple[slice, slice]) -> np.ndarray:
         """normal . ray for the pixels of `box` (rows, columns), without a per-pixel product of three."""
@@ -205,11 +188,31 @@ class _Found:
 
 def _glass(transparent: HeadSegmentation | None, depth: np.ndarray | None, rays: _Rays,
            up: np.ndarray) -> list[_Found]:
-    """Each connected window / glass door / glass wall region, with its plane where depth allows one."""
+    """Each connected window / glass door / glass wall region, with its plane where depth allows one.
+
+    A region whose own fit finds no plane may share a neighbour's: a glass wall often has too little measured
+    on it, while the glass door set into it has a frame.
+    """
     if transparent is None:
         return []
-    found = []
-    labels = transparent.labels
+    regions = _glass_regions(transparent.labels)
+    planes: list[Plane | None] = [None] * len(regions)
+    if depth is not None:
+        small_depth, small_rays = np.ascontiguousarray(depth[::GRID, ::GRID]), rays.small
+        evidence = [plane_evidence(small, small_depth, small_rays, up) for _name, _mask, small, _box in regions]
+        planes = [fit_glass_plane(found) if small.mean() >= MIN_PLANE_SHARE else None
+                  for found, (_name, _mask, small, _box) in zip(evidence, regions)]
+        fitted = [plane for plane in planes if plane is not None]
+        for index, plane in enumerate(planes):
+            if plane is None:
+                planes[index] = shared_plane(evidence[index], fitted)
+    return [_Found(_surface(name, mask, small, plane, rays, up), small, box)
+            for (name, mask, small, box), plane in zip(regions, planes)]
+
+
+def _glass_regions(labels: np.ndarray) -> list[tuple[str, np.ndarray, np.ndarray, tuple[slice, slice]]]:
+    """(class name, full mask, grid mask, full-resolution box) of each large enough transparent stuff region."""
+    regions = []
     small_labels = labels[::GRID, ::GRID]
     for name in GLASS_CLASSES:
         index = TRANS10K_CLASSES.index(name)
@@ -225,27 +228,26 @@ def _glass(transparent: HeadSegmentation | None, depth: np.ndarray | None, rays:
                               interpolation=cv2.INTER_NEAREST).astype(bool)
             region = mask[box]
             region[...] = cell[: region.shape[0], : region.shape[1]] & (labels[box] == index)
-            found.append(_Found(_surface(name, mask, small, depth, rays, up), small, box))
-    return found
+            regions.append((name, mask, small, box))
+    return regions
 
 
-def _surface(name: str, mask: np.ndarray, small: np.ndarray, depth: np.ndarray | None, rays: _Rays,
-             up: np.ndarray) -> GlassSurface:
+def _surface(name: str, mask: np.ndarray, small: np.ndarray, plane: tuple[float, float, float, float] | None,
+             rays: _Rays, up: np.ndarray) -> GlassSurface:
+    """A region's GlassSurface: share and bearing, and with a plane its distance, extent and distance ahead."""
     share = float(small.mean())
     columns = np.flatnonzero(small.any(axis=0)) * GRID
     centre = min(int(round((columns[0] + columns[-1] + GRID) / 2)), len(rays.x) - 1)
     bearing = float(np.degrees(np.arctan(rays.x[centre])))
-    small_grid = rays.grid[::GRID, ::GRID]
-    plane = None if depth is None else _fit_plane(small, depth[::GRID, ::GRID], small_grid, up)
     if plane is None:
         return GlassSurface(name, mask, share, bearing)
-    small_rays = small_grid[small]
+    small_rays = rays.small[small]
     facing = small_rays @ np.asarray(plane[:3], np.float32)
-    ahead = facing < 0
-    if not ahead.any():
+    in_view = facing < 0
+    if not in_view.any():
         return GlassSurface(name, mask, share, bearing)
-    points = small_rays[ahead] * (-plane[3] / facing[ahead])[:, None]
-    distance = float(np.percentile(np.linalg.norm(points, axis=1), 5))
+    points = small_rays[in_view] * (-plane[3] / facing[in_view])[:, None]
+    distance = low_percentile(np.linalg.norm(points, axis=1), 5)
     width, height = _extent(points, np.asarray(plane[:3]), up)
     ahead = _ahead(plane, small, rays, up)
     return GlassSurface(name, mask, share, bearing, plane, distance, width, height, ahead)
@@ -282,57 +284,6 @@ def _rotated(vector: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
             + axis * float(axis @ vector) * (1 - np.cos(angle)))
 
 
-def _fit_plane(small: np.ndarray, depth: np.ndarray, rays: np.ndarray,
-               up: np.ndarray) -> tuple[float, float, float, float] | None:
-    """The plane of the glass, or None: the nearest vertical plane through the depth measured around the
-    region's border and on its frame, with hardly anything of the region measured in front of it.
-
-    Through glass a depth camera sees what lies behind (a wall, furniture), so the plane with most points can be
-    the room behind; only the nearest part of the region joins the fit, and a plane with the region's points in
-    front of it is passed over, as is one that none of the region lies on (a sofa's back in front of a glass wall). How far off the
-    plane a point may be grows with the sensor's noise.
-    """
-    kernel = np.ones((2 * BAND_PX + 1, 2 * BAND_PX + 1), np.uint8)
-    region = small.view(np.uint8)
-    band = (cv2.dilate(region, kernel) > 0) & ~(cv2.erode(region, kernel) > 0) & (depth > 0)
-    inside = small & (depth > 0)
-    tolerance = PLANE_TOLERANCE_M + 3 * NOISE_PER_M2 * np.square(depth[inside])  # the sensor's noise grows as z^2
-    region_points = rays[inside] * depth[inside][:, None]
-    near = region_points[depth[inside] <= np.percentile(depth[inside], NEAR_PERCENTILE)] if inside.any() else region_points
-    step = max(1, len(near) // MAX_REGION_POINTS)
-    points = np.concatenate([rays[band] * depth[band][:, None], near[::step]]).astype(np.float64)
-    o3d.utility.random.seed(0)  # the same frame gives the same plane
-    region_points = region_points.astype(np.float32)
-    for _attempt in range(PLANE_ATTEMPTS):
-        if len(points) < MIN_PLANE_POINTS:
-            break
-        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-        plane, inliers = cloud.segment_plane(PLANE_TOLERANCE_M, 3, RANSAC_ITERATIONS)
-        a, b, c, d = (float(v) for v in plane)
-        if d < 0:
-            a, b, c, d = -a, -b, -c, -d  # normal towards the camera: d > 0
-        vertical = abs(a * up[0] + b * up[1] + c * up[2]) < MAX_VERTICAL_TILT
-        signed = region_points @ np.array([a, b, c], np.float32) + d
-        in_front = float((signed > tolerance).mean()) if signed.size else 0.0
-        on_glass = int((np.abs(signed) <= tolerance).sum())
-        seen_along = points[inliers].mean(axis=0)
-        facing = abs(a * seen_along[0] + b * seen_along[1] + c * seen_along[2]) >= MIN_FACING * np.linalg.norm(seen_along)
-        if (len(inliers) >= MIN_PLANE_POINTS and vertical and facing and in_front <= MAX_IN_FRONT
-                and on_glass >= MIN_ON_GLASS):
-            return _refined(points[inliers])
-        points = np.delete(points, inliers, axis=0)  # a floor, a ceiling or a wall behind the glass: go on
-    return None
-
-
-def _refined(inliers: np.ndarray) -> tuple[float, float, float, float]:
-    """The least-squares plane of RANSAC's inliers, normal towards the camera: steadier than RANSAC's pick."""
-    centre = inliers.mean(axis=0)
-    normal = np.linalg.svd(inliers - centre, full_matrices=False)[2][-1]
-    d = -float(normal @ centre)
-    a, b, c = (float(v) for v in normal)
-    return (a, b, c, d) if d > 0 else (-a, -b, -c, -d)
-
-
 def _fill(depth: np.ndarray, glass: list[_Found], rays: _Rays) -> np.ndarray:
     """The depth with each glass region replaced by its plane, except what was measured in front of the glass."""
     solid = depth.copy()
@@ -358,8 +309,8 @@ def _extent(points: np.ndarray, normal: np.ndarray, up: np.ndarray) -> tuple[flo
     upward = np.cross(normal, across)
     spans = []
     for axis in (across, upward):
-        low, high = np.percentile(points @ axis.astype(np.float32), [2, 98])
-        spans.append(float(high - low))
+        along_axis = points @ axis.astype(np.float32)
+        spans.append(low_percentile(along_axis, 98) - low_percentile(along_axis, 2))
     return spans[0], spans[1]
 
 
@@ -385,7 +336,7 @@ def _clear_beyond(walkable: np.ndarray, surface: GlassSurface, depth: np.ndarray
     band = (slice(None), slice(int(columns[0]), int(columns[-1]) + 1))
     a, b, c, d = surface.plane
     signed = rays.facing(surface.plane, band) * depth[band] + np.float32(d)
-    walkable[band] &= ~((depth[band] > 0) & (signed < -PLANE_TOLERANCE_M))
+    walkable[band] &= ~((depth[band] > 0) & (signed < -TOLERANCE_M))
 
 
 def _stuff_masks(transparent: HeadSegmentation | None) -> dict[str, np.ndarray]:
@@ -410,7 +361,7 @@ def _nearest_per_third(solid: np.ndarray | None, walkable: np.ndarray) -> tuple[
     nearest = []
     for depth, floor in zip(np.array_split(solid, 3, axis=1), np.array_split(walkable, 3, axis=1)):
         values = depth[(depth > 0) & ~floor]
-        nearest.append(float(np.percentile(values, 5)) if values.size else None)
+        nearest.append(low_percentile(values, 5) if values.size else None)
     return tuple(nearest)
 
 
@@ -457,9 +408,16 @@ def _seen(name: str, head: str, region: np.ndarray, centroid: np.ndarray, small_
     distance = None
     if small_depth is not None:
         values = small_depth[region & (small_depth > 0)]
-        distance = float(np.percentile(values, 25)) if values.size else None  # glass things: depth passes through
+        distance = low_percentile(values, 25) if values.size else None  # glass things: depth passes through
     central = CENTRAL[0] * intrinsics.width <= x <= CENTRAL[1] * intrinsics.width
     return SeenObject(name, head, float(region.mean()), bearing, distance, bool(central))
+
+
+def low_percentile(values: np.ndarray, q: float) -> float:
+    """The q-th percentile of a non-empty array, as its nearest rank (np.partition: several times np.percentile's
+    speed, and as good for a distance)."""
+    rank = min(len(values) - 1, int(len(values) * q / 100))
+    return float(np.partition(values, rank)[rank])
 
 
 def _camera_up(pose: Pose | None) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -256,3 +257,24 @@ def test_config_rejects_bad_values_naming_the_field(field: str, value: float) ->
 def test_an_event_kind_is_vibration_or_speech() -> None:
     with pytest.raises(ValueError, match="kind"):
         FeedbackEvent("beep", "x", None, None, 1, 0, "x")
+
+
+def test_a_glass_door_in_a_glass_wall_is_named_before_the_wall_again() -> None:
+    wall = pane("glass wall", bearing=-20.0, distance=7.0, share=0.3)
+    door = pane("glass door", bearing=5.0, distance=6.5, share=0.1)
+    closer_wall = pane("glass wall", bearing=-20.0, distance=4.0, share=0.4)
+    closer_door = pane("glass door", bearing=5.0, distance=4.2, share=0.15)
+    guide = Guide()
+    first = guide.update(analysis(0.0, stuff={"glass wall": 0.3, "glass door": 0.1}, glass=(wall, door)))
+    # At 2 s the wall is still the largest and 43% closer, which would allow a repeat; the door comes first.
+    second = guide.update(analysis(2.0, stuff={"glass wall": 0.4, "glass door": 0.15}, glass=(closer_wall, closer_door)))
+    assert texts(first) == ["glass wall, 11 o'clock, 7 metres"]
+    assert texts(second) == ["glass door, 12 o'clock, 4 metres"]
+
+
+def test_glass_alongside_is_not_ahead_even_within_the_warning_distance() -> None:
+    alongside = dataclasses.replace(pane("glass wall", bearing=-18.0, distance=0.9), ahead_m=math.inf)
+    events = Guide().update(analysis(0.0, thirds=(0.0, 0.5, 0.0), glass=(alongside,)))
+    assert texts(events) == ["path forward"]  # no warning, and the way on is open
+    ahead = dataclasses.replace(pane("glass door", bearing=0.0, distance=1.6), ahead_m=1.6)
+    assert texts(Guide().update(analysis(0.0, glass=(ahead,)))) == ["glass door ahead, 1.5 metres"]

@@ -142,3 +142,26 @@ def test_the_same_frame_gives_nearly_the_same_plane(corridor):
     # open3d's RANSAC runs on several threads, so runs may differ a little, not more
     assert np.degrees(np.arccos(min(1.0, np.dot(first[:3], second[:3])))) < 1.0
     assert abs(first[3] - second[3]) < 0.02
+
+
+@pytest.mark.parametrize("glass_depth", ["through", "missing"])
+def test_glass_wall_planes_mostly_lie_in_the_wall(glass_depth):
+    # The lobby's glass wall, with the glass door set into it, stands at y = 7 m; sofas, columns and the room
+    # seen through it offer many other vertical planes. A region whose posts the sensor misses (holes at depth
+    # edges) has little to go on, and may get an oblique plane: at most one of these frames' regions does.
+    source = SyntheticSource("glass-wall-lobby", frames=150, seed=5, glass_depth=glass_depth)
+    right, wrong = 0, []
+    for index in (0, 50, 100):
+        frame = source.frame(index)
+        analysis = _analyse(frame)
+        for surface in analysis.glass:
+            if surface.plane is None:
+                continue
+            filled = _world_points(frame, analysis.depth, surface.mask)
+            normal = frame.pose.rotation @ np.array(surface.plane[:3])
+            # within the posts' and rails' thickness of the wall, and facing along y within 12 degrees
+            if np.median(np.abs(filled[:, 1] - 7.0)) < 0.15 and abs(normal[1]) > np.cos(np.radians(12)):
+                right += 1
+            else:
+                wrong.append((index, surface.name))
+    assert right >= 6 and len(wrong) <= 1, wrong
