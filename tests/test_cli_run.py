@@ -115,17 +115,20 @@ def test_a_run_with_the_demo_weights_on_onnxruntime(tmp_path):
     _rerun_check(out)
 
 
-def _rgb_only_folder(folder, frames=6):
-    """A plain folder of colour images and labels from a synthetic walk, without depth/."""
-    source = SyntheticSource("corridor-glass-door", frames=frames, width=320, height=240)
-    for sub in ("color", "labels/transparent", "labels/general"):
+def _rgb_only_folder(folder, frames=6, depth=False, fps=30.0):
+    """A plain folder of colour images and labels from a synthetic walk, without depth/ unless `depth`; it never
+    has poses."""
+    source = SyntheticSource("corridor-glass-door", frames=frames, width=320, height=240, fps=fps, sensor=False)
+    for sub in ("color", "labels/transparent", "labels/general") + (("depth",) if depth else ()):
         (folder / sub).mkdir(parents=True)
     for index, frame in enumerate(source):
         cv2.imwrite(str(folder / f"color/{index:05d}.png"), frame.rgb[:, :, ::-1])
         for head in ("transparent", "general"):
             cv2.imwrite(str(folder / f"labels/{head}/{index:05d}.png"), frame.labels[head])
-    k = source.intrinsics
-    (folder / "intrinsics.json").write_text(json.dumps(k.as_dict()))
+        if depth:
+            cv2.imwrite(str(folder / f"depth/{index:05d}.png"), np.rint(frame.depth * 1000).astype(np.uint16))
+    (folder / "intrinsics.json").write_text(json.dumps(source.intrinsics.as_dict() | {"fps": fps}))
+    return source
 
 
 def test_frames_without_depth_warn_once_and_still_guide(tmp_path):
@@ -139,6 +142,30 @@ def test_frames_without_depth_warn_once_and_still_guide(tmp_path):
     events = [decode_event(struct, stamp) for stamp, struct in _messages(out, "/guidance/events")]
     assert any(event.subject == "glass door" for event in events)
     assert all(event.distance_m is None for event in events)
+    _rerun_check(out)
+
+
+def test_a_source_without_poses_gets_them_from_odometry(tmp_path):
+    source = _rgb_only_folder(tmp_path / "walk", frames=12, depth=True, fps=10.0)
+    out = tmp_path / "odometry.mcap"
+    result = t4t_ar("run", str(tmp_path / "walk"), "--segmenter", "oracle", "-o", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    truth = [source.frame(index).pose.translation for index in (0, 11)]
+    walked = np.linalg.norm(truth[1] - truth[0])
+    with RecordingReader(out) as reader:
+        first, last = reader.frame(0).pose, reader.frame(11).pose
+    assert np.allclose(first.translation, 0.0)  # a source without poses starts at the origin
+    tracked = np.linalg.norm(last.translation - first.translation)
+    assert walked > 0.5 and tracked == pytest.approx(walked, rel=0.1)
+
+
+def test_a_recording_is_a_source_too(tmp_path):
+    walk = tmp_path / "walk.mcap"
+    assert t4t_ar("synth", "office-windows", "--frames", "6", "--size", "320x240", "-o", str(walk)).returncode == 0
+    out = tmp_path / "replayed.mcap"
+    result = t4t_ar("run", str(walk), "--segmenter", "oracle", "-o", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["frames"] == 6
     _rerun_check(out)
 
 
