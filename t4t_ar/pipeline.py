@@ -2,8 +2,8 @@
 fusion, overlays), with the time each stage took.
 
 Per frame: segment (every k-th frame; the latest labels are reused in between), analyse, guide, fuse, draw the
-overlay, record. Recording runs on a background thread, one frame behind, and speech is synthesised on another
-and recorded with the frame during which it is ready. A frame that fails is reported and skipped; the recording
+overlay, record. Drawing and recording run on a background thread, one frame behind, and speech is synthesised
+on another and recorded with the frame during which it is ready. A frame that fails is reported and skipped; the recording
 stays valid whatever happens.
 """
 
@@ -65,7 +65,7 @@ class FrameResult:
     segmentation: Segmentation
     analysis: SceneAnalysis
     events: list[FeedbackEvent]
-    overlay: np.ndarray
+    overlay: np.ndarray | None
     cloud: PointCloud | None
     world_from_camera: np.ndarray
 
@@ -126,7 +126,7 @@ class Pipeline:
         self._warned_no_depth = False
 
     def process(self, frame: RGBDFrame, index: int) -> FrameResult:
-        """Every stage but recording, for frame `index` of the stream."""
+        """Segmentation, analysis, guidance and fusion of frame `index` of the stream (`draw` adds the overlay)."""
         timer = _Timer(self.summary.seconds)
         if self._latest is None or index % self.options.segment_every == 0:
             with timer("segment"):
@@ -147,9 +147,13 @@ class Pipeline:
                 cloud = frame_cloud(analysis.depth, frame.intrinsics, world_from_camera, frame.rgb, regions,
                                     self._colour_table, stride=self.options.cloud_stride)
                 self.map.integrate(cloud)
-        with timer("overlay"):
-            overlay = self.renderer.render(frame.rgb, segmentation.labels, analysis.depth)
-        return FrameResult(frame, segmentation, analysis, events, overlay, cloud, world_from_camera)
+        return FrameResult(frame, segmentation, analysis, events, None, cloud, world_from_camera)
+
+    def draw(self, result: FrameResult) -> FrameResult:
+        """The result with its overlay drawn (the recorder thread does this, alongside the next frame's work)."""
+        with _Timer(self.summary.seconds)("overlay"):
+            overlay = self.renderer.render(result.frame.rgb, result.segmentation.labels, result.analysis.depth)
+        return dataclasses.replace(result, overlay=overlay)
 
     def _no_depth(self) -> None:
         if not self._warned_no_depth:
@@ -235,18 +239,18 @@ def _skip(pipeline: Pipeline, index: int, error: Exception) -> None:
 
 
 class _Recorder:
-    """Records results on a background thread, one frame in flight, so that writing a frame (JPEG and zstd, which
-    release the GIL) overlaps the work on the next one; the summary counts a frame once it is written."""
+    """Draws the overlay and records results on a background thread, one frame in flight, so that this overlaps
+    the analysis of the next frame (OpenCV, JPEG and zstd release the GIL); a frame counts once it is written."""
 
     def __init__(self, writer: RecordingWriter, speech: SpeechQueue, pipeline: Pipeline,
                  on_frame: Callable[[FrameResult], None] | None) -> None:
         self.writer, self.speech, self.pipeline, self.on_frame = writer, speech, pipeline, on_frame
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="recorder")
-        self._pending: tuple[int, FrameResult, Future[int]] | None = None
+        self._pending: tuple[int, FrameResult, Future[tuple[int, FrameResult]]] | None = None
         self._last_stamp: int | None = None
 
     def submit(self, index: int, result: FrameResult) -> None:
-        """Queues one frame's messages, after the previous frame's are written."""
+        """Queues one frame's overlay and messages, after the previous frame's are written."""
         self.wait()
         self._pending = (index, result, self._pool.submit(self._record, result))
 
@@ -258,7 +262,8 @@ class _Recorder:
         self._pending = None
         summary = self.pipeline.summary
         try:
-            summary.audio_clips += future.result()
+            clips, result = future.result()
+            summary.audio_clips += clips
         except Exception as error:  # a frame that cannot be written is skipped; the file stays valid
             _skip(self.pipeline, index, error)
             return
@@ -277,9 +282,10 @@ class _Recorder:
                 self.pipeline.summary.audio_clips += write_audio(self.writer, self.speech.drain(), self._last_stamp)
             self._pool.shutdown(wait=True)
 
-    def _record(self, result: FrameResult) -> int:
+    def _record(self, result: FrameResult) -> tuple[int, FrameResult]:
+        result = self.pipeline.draw(result)
         with _Timer(self.pipeline.summary.seconds)("record"):
-            return record_result(self.writer, result, self.speech)
+            return record_result(self.writer, result, self.speech), result
 
 
 def _count_events(summary: RunSummary, events: list[FeedbackEvent]) -> None:
