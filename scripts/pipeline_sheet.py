@@ -56,7 +56,7 @@ def main() -> None:
         index = min(len(positions) - 1, int(np.searchsorted(times, event.timestamp_ns)))
         x, y = positions[index][across], positions[index][up]
         axis.plot(x, y, "o", color="crimson")
-        axis.annotate(event.text, (x, y), xytext=(0, 14 + 12 * (number % 3)), textcoords="offset points",
+        axis.annotate(event.text, (x, y), xytext=(0, 14 + 14 * (number % 4)), textcoords="offset points",
                       fontsize=8, color="crimson", rotation=20)
     axis.set_aspect("equal")
     axis.set_xlabel("xy"[across] + " (m)")

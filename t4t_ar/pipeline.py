@@ -152,7 +152,8 @@ class Pipeline:
     def draw(self, result: FrameResult) -> FrameResult:
         """The result with its overlay drawn (the recorder thread does this, alongside the next frame's work)."""
         with _Timer(self.summary.seconds)("overlay"):
-            overlay = self.renderer.render(result.frame.rgb, result.segmentation.labels, result.analysis.depth)
+            overlay = self.renderer.render(result.frame.rgb, result.segmentation.labels, result.analysis.depth,
+                                           depth_is_solid=True)
         return dataclasses.replace(result, overlay=overlay)
 
     def _no_depth(self) -> None:

@@ -97,6 +97,8 @@ def session_options(threads: int | None = None):
     options.intra_op_num_threads = threads or os.cpu_count() or 1
     options.inter_op_num_threads = 1
     options.log_severity_level = 3
+    # Idle intra-op threads would spin and starve the rest of the pipeline (analysis, drawing, recording).
+    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
     return options
 
 

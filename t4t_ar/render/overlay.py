@@ -101,8 +101,12 @@ class OverlayRenderer:
             ids = glass if ids is None else np.maximum(glass, ids)
         return ids
 
-    def render(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None) -> np.ndarray:
-        """The displayed image (video: the composite; optical: the display's light on black), uint8 HxWx3."""
+    def render(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None,
+               depth_is_solid: bool = False) -> np.ndarray:
+        """The displayed image (video: the composite; optical: the display's light on black), uint8 HxWx3.
+
+        `depth_is_solid`: the depth has glass filled by its planes (scene analysis), so a region's distance is read inside
+        it; otherwise along its edge, since a depth camera sees through glass."""
         t = self.tables
         region = self.regions(labels)
         inside = region > 0
@@ -121,7 +125,7 @@ class OverlayRenderer:
         cv2.copyTo(colour, solid.view(np.uint8), out)
         if video:
             self._draw_casing(out, region, inside, distance)
-        self._draw_labels(out, region, depth)
+        self._draw_labels(out, region, depth, depth_is_solid)
         return out
 
     def seen(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None) -> np.ndarray:
@@ -173,7 +177,8 @@ class OverlayRenderer:
             self._stripes[shape] = ((x + y) % period) < max(2, period // 4)
         return self._stripes[shape]
 
-    def _draw_labels(self, picture: np.ndarray, region: np.ndarray, depth: np.ndarray | None) -> None:
+    def _draw_labels(self, picture: np.ndarray, region: np.ndarray, depth: np.ndarray | None,
+                     depth_is_solid: bool) -> None:
         t = self.tables
         small = region[::LABEL_GRID, ::LABEL_GRID]
         small_depth = None if depth is None else depth[::LABEL_GRID, ::LABEL_GRID]
@@ -187,18 +192,22 @@ class OverlayRenderer:
                     continue
                 text = t.names[class_id]
                 if small_depth is not None:
-                    text += _distance_text(components == component, small_depth)
+                    text += _distance_text(components == component, small_depth, depth_is_solid)
                 x, y = centroids[component] * LABEL_GRID
                 _text_box(picture, text, (int(x), int(y)), scale)
 
 
-def _distance_text(component: np.ndarray, depth: np.ndarray) -> str:
-    """" 2.3 m": the median depth along the region's edge, "" when nothing there was measured.
+def _distance_text(component: np.ndarray, depth: np.ndarray, depth_is_solid: bool = False) -> str:
+    """" 2.3 m": the median depth along the region's edge (inside it, for solid depth), "" when nothing there was
+    measured.
 
-    The edge, not the inside: a depth camera sees through glass, but a door's or window's frame is where it is.
+    The edge, not the inside, of raw depth: a depth camera sees through glass, but a door's or window's frame is
+    where it is. Solid depth has the glass itself, which also serves when the region fills the view.
     """
-    edge = component & ~cv2.erode(component.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-    values = depth[edge & (depth > 0)]
+    where = component
+    if not depth_is_solid:
+        where = component & ~cv2.erode(component.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    values = depth[where & (depth > 0)]
     return f" {float(np.median(values)):.1f} m" if values.size else ""
 
 

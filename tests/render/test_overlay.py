@@ -96,6 +96,13 @@ def test_distance_is_read_on_the_regions_edge():
     assert _distance_text(component, np.zeros_like(depth)) == ""
 
 
+def test_solid_depth_is_read_inside_even_when_the_glass_fills_the_view():
+    component = np.ones((20, 20), bool)  # no edge in view
+    depth = np.full((20, 20), 0.8, np.float32)  # the glass plane, filled in by scene analysis
+    assert _distance_text(component, depth) == ""  # no edge: nothing to read raw depth on
+    assert _distance_text(component, depth, depth_is_solid=True) == " 0.8 m"
+
+
 def test_without_labels_the_renderer_says_so():
     with pytest.raises(ValueError, match="needs labels"):
         OverlayRenderer(door_palette()).render(np.zeros((4, 4, 3), np.uint8), {})
