@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import pickle
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +16,7 @@ from t4t_ar.bench import sample_image
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.onnx import OnnxSegmenter
 
-from cli_runner import assert_user_error, t4t_ar
+from cli_runner import SCRIPT, assert_user_error, t4t_ar
 
 
 def test_model_info_json_gives_the_paper_figures():
@@ -27,11 +29,18 @@ def test_model_info_json_gives_the_paper_figures():
     assert figures["params_m_full"] > figures["params_m"]
 
 
-def test_default_run_prints_the_default_model():
-    result = t4t_ar()
+def test_the_default_run_is_the_demo_and_replaces_no_file(tmp_path):
+    taken = tmp_path / "t4t-ar-demo.mcap"
+    taken.write_bytes(b"someone's recording")
+    command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar"]
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
-    assert "Trans4Trans-tiny with heads transparent, general at 512x512" in result.stdout
-    assert "11.22 GFLOPs" in result.stdout
+    assert taken.read_bytes() == b"someone's recording"
+    assert (tmp_path / "t4t-ar-demo-2.mcap").is_file()
+    assert "wrote t4t-ar-demo-2.mcap: 150 frames from synthetic:corridor-glass-door" in result.stdout
+    assert "demo weights trained on synthetic scenes" in result.stdout
+    assert "glass door" in result.stdout
+    assert result.stdout.rstrip().endswith("view it with: t4t-ar view t4t-ar-demo-2.mcap")
 
 
 @pytest.mark.parametrize(
