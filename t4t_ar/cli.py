@@ -241,10 +241,15 @@ def _parse_size(text: str, one_side: bool = False) -> tuple[int, int]:
 
 
 def _output_path(args: argparse.Namespace) -> Path:
-    output = Path(args.output)
+    return recording_path(args.output, args.force)
+
+
+def recording_path(name: str, force: bool) -> Path:
+    """The recording a command may write: a .mcap, in a folder that exists, replaced only with --force."""
+    output = Path(name)
     if output.suffix.lower() != ".mcap":
         raise UserError(f"{output}: a recording's name must end in .mcap")
-    if output.exists() and not args.force:
+    if output.exists() and not force:
         raise UserError(f"{output}: already exists (pass --force to replace it)")
     if not output.parent.is_dir():
         raise UserError(f"{output.parent}: no such folder for the recording")

@@ -70,22 +70,14 @@ def cmd_demo(args: argparse.Namespace) -> None:
 
 def _output(name: str | None, default: str, force: bool) -> Path:
     """The recording to write: the user's (never replaced without --force), else a free numbered default."""
-    from t4t_ar.cli import UserError
+    from t4t_ar.cli import recording_path
 
-    if name is None:
-        path = Path(default)
-        number = 2
-        while path.exists():
-            path = Path(f"{Path(default).stem}-{number}.mcap")
-            number += 1
-        return path
-    path = Path(name)
-    if path.suffix.lower() != ".mcap":
-        raise UserError(f"{path}: a recording's name must end in .mcap")
-    if path.exists() and not force:
-        raise UserError(f"{path}: already exists (pass --force to replace it)")
-    if not path.parent.is_dir():
-        raise UserError(f"{path.parent}: no such folder for the recording")
+    if name is not None:
+        return recording_path(name, force)
+    path, number = Path(default), 2
+    while path.exists():
+        path = Path(f"{Path(default).stem}-{number}.mcap")
+        number += 1
     return path
 
 

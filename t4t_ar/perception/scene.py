@@ -149,7 +149,7 @@ class SceneAnalyser:
     def analyse(self, frame: RGBDFrame, segmentation: Segmentation) -> SceneAnalysis:
         """The scene analysis of one frame."""
         heads = segmentation.heads
-        depth = frame.depth if (frame.depth[::GRID, ::GRID] > 0).any() or (frame.depth > 0).any() else None
+        depth = frame.depth if (frame.depth > 0).any() else None
         rays = self._ray_grid(frame.intrinsics)
         up = _camera_up(frame.pose)
         glass = _glass(heads.get("transparent"), depth, rays, up)
