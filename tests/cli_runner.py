@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 SCRIPT = Path(sys.executable).with_name("t4t-ar")
@@ -23,3 +25,15 @@ def assert_user_error(result: subprocess.CompletedProcess, *fragments: str) -> N
     assert "Traceback" not in result.stderr
     for fragment in fragments:
         assert fragment in lines[0]
+
+
+def interrupted(args: list[str], output: Path, once_bytes: int, wait_s: float = 120) -> subprocess.CompletedProcess:
+    """`t4t-ar ARGS` sent Ctrl-C (SIGINT) once `output` has grown to `once_bytes`, as a finished process."""
+    command = [str(SCRIPT), *args]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + wait_s
+    while time.monotonic() < deadline and (not output.exists() or output.stat().st_size < once_bytes):
+        time.sleep(0.2)
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
-import time
 
 import cv2
 import numpy as np
@@ -13,7 +11,7 @@ import pytest
 
 from t4t_ar.record import RecordingReader
 
-from cli_runner import SCRIPT, assert_user_error, t4t_ar
+from cli_runner import SCRIPT, assert_user_error, interrupted, t4t_ar
 from folder_fixtures import depth_units, write_plain
 
 
@@ -94,15 +92,9 @@ def test_a_truncated_recording_reports_what_was_recovered(tmp_path):
 
 def test_an_interrupted_recording_keeps_its_frames(tmp_path):
     out = tmp_path / "long.mcap"
-    command = [str(SCRIPT), "synth", "glass-wall-lobby", "--frames", "2000", "-o", str(out)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 400_000):
-        time.sleep(0.2)
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130, stderr
-    assert "interrupted" in stderr and "Traceback" not in stderr
+    result = interrupted(["synth", "glass-wall-lobby", "--frames", "2000", "-o", str(out)], out, once_bytes=400_000)
+    assert result.returncode == 130, result.stderr
+    assert "interrupted" in result.stderr and "Traceback" not in result.stderr
     check = subprocess.run([str(SCRIPT.with_name("rerun")), "mcap", "check", str(out)], capture_output=True, text=True)
     assert check.returncode == 0, check.stdout + check.stderr
     info = json.loads(t4t_ar("info", str(out), "--json").stdout)

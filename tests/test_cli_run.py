@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
-import time
 
 import cv2
 import numpy as np
@@ -13,7 +11,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from cli_runner import SCRIPT, assert_user_error, t4t_ar
+from cli_runner import SCRIPT, assert_user_error, interrupted, t4t_ar
 from t4t_ar.classes import OVERLAY_CLASSES
 from t4t_ar.perception.fusion import read_ply
 from t4t_ar.record import RecordingReader
@@ -217,16 +215,10 @@ def test_an_existing_output_is_not_replaced(tmp_path):
 
 def test_an_interrupted_run_keeps_a_readable_recording(tmp_path):
     out = tmp_path / "long.mcap"
-    command = [str(SCRIPT), "run", "synthetic:glass-wall-lobby", "--frames", "900", "--segmenter", "oracle",
-               "-o", str(out)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and (not out.exists() or out.stat().st_size < 1_500_000):
-        time.sleep(0.2)
-    process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130, stderr
-    assert "interrupted" in stderr and "keeps the" in stderr and "Traceback" not in stderr
+    result = interrupted(["run", "synthetic:glass-wall-lobby", "--frames", "900", "--segmenter", "oracle",
+                          "-o", str(out)], out, once_bytes=1_500_000)
+    assert result.returncode == 130, result.stderr
+    assert "interrupted" in result.stderr and "keeps the" in result.stderr and "Traceback" not in result.stderr
     _rerun_check(out)
     info = json.loads(t4t_ar("info", str(out), "--json").stdout)
     assert info["recovered"] is False and 0 < info["frames"] < 900 and info["topics"]["/overlay"] == info["frames"]
