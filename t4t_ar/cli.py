@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from t4t_ar.cli_export import add_export_parser, cmd_export
 from t4t_ar.cli_run import add_run_parsers, cmd_demo, cmd_run
 from t4t_ar.sources import SOURCE_HELP
 
@@ -121,6 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--sheet", metavar="PNG", help="also draw truth and predictions of a few images here")
 
     add_run_parsers(commands)
+    add_export_parser(commands)
 
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
     info.add_argument("recording", metavar="FILE.mcap")
@@ -525,6 +527,7 @@ COMMANDS = {
     ("eval", None): cmd_eval,
     ("run", None): cmd_run,
     ("demo", None): cmd_demo,
+    ("export", None): cmd_export,
     ("palette", "list"): cmd_palette_list,
     ("palette", "check"): cmd_palette_check,
     ("palette", "preview"): cmd_palette_preview,

@@ -1,0 +1,89 @@
+"""`t4t-ar export`: a recording as a Rerun .rrd, a PLY world map, overlay PNG frames or an MP4 video."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_export_parser(commands: argparse._SubParsersAction) -> None:
+    """The export subcommand."""
+    export = commands.add_parser("export", help="a recording as .rrd (Rerun, with a layout), PLY, PNG frames or MP4")
+    export.add_argument("recording", metavar="FILE.mcap")
+    export.add_argument("--rrd", metavar="OUT.rrd", help="Rerun recording: overlay, 3D world, guidance log, audio")
+    export.add_argument("--ply", metavar="MAP.ply", help="the world map: majority-label voxels in palette colours")
+    export.add_argument("--frames", metavar="DIR", help="what the wearer saw, one PNG a frame")
+    export.add_argument("--mp4", metavar="OUT.mp4", help="what the wearer saw, as a video")
+    export.add_argument("--palette", default="high-contrast",
+                        help="palette for recordings without overlays (default: high-contrast)")
+    export.add_argument("--force", action="store_true", help="replace output files that exist")
+
+
+def cmd_export(args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from t4t_ar.cli import UserError
+    from t4t_ar.record import RecordingReader
+    from t4t_ar.record.exports import export_ply, frame_rate, wearer_views, write_mp4, write_png_frames
+    from t4t_ar.record.rerun_export import export_rrd
+    from t4t_ar.render.overlay import OverlayRenderer
+    from t4t_ar.render.palette import load_palette
+
+    outputs = _outputs(args)
+    source = Path(args.recording)
+    if not source.is_file():
+        raise UserError(f"{source}: no such recording")
+    renderer = OverlayRenderer(load_palette(args.palette))
+    with RecordingReader(source) as reader:
+        if len(reader) == 0:
+            raise UserError(f"{source}: holds no t4t-ar camera frames (is it a recording of another program?)")
+        if reader.recovered:
+            print(f"t4t-ar: warning: {source} is damaged; exporting the {len(reader)} frames recovered",
+                  file=sys.stderr)
+
+        def bar(what: str):
+            return tqdm(total=len(reader), unit="frame", desc=what, file=sys.stderr, leave=False)
+
+        if "rrd" in outputs:
+            with bar("rrd") as progress:
+                export_rrd(reader, outputs["rrd"], progress=progress.update)
+            print(f"wrote {outputs['rrd']} (open it with: rerun {outputs['rrd']})")
+        if "ply" in outputs:
+            voxels = export_ply(reader, renderer, outputs["ply"])
+            print(f"wrote {outputs['ply']}: {voxels} voxels")
+        if "frames" in outputs:
+            with bar("frames") as progress:
+                count = write_png_frames(_counted(wearer_views(reader, renderer), progress), outputs["frames"])
+            print(f"wrote {count} frames to {outputs['frames']}/")
+        if "mp4" in outputs:
+            with bar("mp4") as progress:
+                count = write_mp4(_counted(wearer_views(reader, renderer), progress), outputs["mp4"], frame_rate(reader))
+            print(f"wrote {outputs['mp4']}: {count} frames")
+
+
+def _counted(pictures, progress):
+    for picture in pictures:
+        progress.update()
+        yield picture
+
+
+def _outputs(args: argparse.Namespace) -> dict[str, Path]:
+    """The outputs asked for, checked before any work: suffix, folder, and nothing replaced without --force."""
+    from t4t_ar.cli import UserError
+
+    wanted = {kind: Path(value) for kind in ("rrd", "ply", "frames", "mp4") if (value := getattr(args, kind))}
+    if not wanted:
+        raise UserError("export: name at least one of --rrd, --ply, --frames, --mp4")
+    for kind, path in wanted.items():
+        if kind == "frames":
+            if path.exists() and (not path.is_dir() or (any(path.iterdir()) and not args.force)):
+                raise UserError(f"{path}: --frames needs a new or empty folder (or --force)")
+            continue
+        if path.suffix.lower() != f".{kind}":
+            raise UserError(f"{path}: the --{kind} file's name must end in .{kind}")
+        if path.exists() and not args.force:
+            raise UserError(f"{path}: already exists (pass --force to replace it)")
+        if not path.parent.is_dir():
+            raise UserError(f"{path.parent}: no such folder for --{kind}")
+    return wanted
