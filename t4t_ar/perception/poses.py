@@ -1,8 +1,9 @@
 """Camera poses for every frame: the source's own where it has one, otherwise RGB-D odometry chained frame to frame.
 
 Odometry is open3d's hybrid (photometric and geometric) term between consecutive frames, downscaled for speed:
-at 160x120 a frame takes about 21 ms on two CPU cores (25 ms from 640x480 input, the resize included). On
-synthetic walks of 1.9 m at 10 fps (13 cm between frames) it ends 1-6 % of the path length from the truth.
+at 128x96 a frame takes about 12 ms on two CPU cores (20 ms at 160x120, 7 ms at 96x72, which began to lose
+track). On synthetic walks of 1.9 m at 10 fps (13 cm between frames) it ends 1-6 % of the path length from the
+truth (160x120 measured; 128x96 tracked 1.86 m of 1.87 m on the corridor walk).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ MAX_STEP_M = 0.5
 class PoseTracker:
     """Gives world_from_camera (4x4) for each frame in order; `failures` counts frames whose pose was carried over."""
 
-    def __init__(self, odometry_size: tuple[int, int] = (160, 120)) -> None:
+    def __init__(self, odometry_size: tuple[int, int] = (128, 96)) -> None:
         self.odometry_size = odometry_size
         self.failures = 0
         self._pose = START_POSE.copy()
