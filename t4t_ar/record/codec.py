@@ -25,7 +25,7 @@ _MAX_DEPTH_UNITS = np.iinfo(np.uint16).max
 
 def encode_frame(frame: RGBDFrame) -> list[tuple[str, Message]]:
     """The messages of one frame, in writing order, each stamped with the frame's time."""
-    stamp = _timestamp(frame.timestamp_ns)
+    stamp = timestamp(frame.timestamp_ns)
     messages: list[tuple[str, Message]] = [(CALIBRATION_TOPIC, encode_calibration(frame.intrinsics, stamp))]
     if frame.pose is not None:
         messages.append((TF_TOPIC, encode_pose(frame.pose, stamp)))
@@ -46,7 +46,7 @@ def encode_rgb(rgb: np.ndarray, stamp: Timestamp) -> CompressedImage:
 
 def encode_overlay(image: np.ndarray, timestamp_ns: int) -> CompressedImage:
     """The overlay shown to the wearer (RGB uint8) as a JPEG CompressedImage at `timestamp_ns`."""
-    return encode_rgb(image, _timestamp(timestamp_ns))
+    return encode_rgb(image, timestamp(timestamp_ns))
 
 
 def encode_depth(depth: np.ndarray, stamp: Timestamp) -> RawImage:
@@ -163,7 +163,8 @@ def _pixels(message: RawImage, dtype: str) -> np.ndarray:
     return rows[:, : message.width * item].copy().view(dtype).reshape(message.height, message.width)
 
 
-def _timestamp(ns: int) -> Timestamp:
+def timestamp(ns: int) -> Timestamp:
+    """A protobuf Timestamp of `ns` nanoseconds since 1970, the stamp every recorded message carries."""
     stamp = Timestamp()
     stamp.FromNanoseconds(ns)
     return stamp

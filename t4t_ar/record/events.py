@@ -12,10 +12,10 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.RawAudio_pb2 import RawAudio
 from google.protobuf.message import Message
 from google.protobuf.struct_pb2 import Struct
-from google.protobuf.timestamp_pb2 import Timestamp
 
 from t4t_ar.perception.guidance import FeedbackEvent, Priority
 from t4t_ar.perception.speech import AudioClip
+from t4t_ar.record.codec import timestamp
 from t4t_ar.record.errors import RecordingError
 from t4t_ar.record.schema import AUDIO_TOPIC, GUIDANCE_EVENTS_TOPIC, GUIDANCE_TOPIC
 
@@ -27,15 +27,9 @@ _STRING_FIELDS = ("kind", "text", "subject")
 _NUMBER_FIELDS = ("bearing_deg", "distance_m", "priority")
 
 
-def _timestamp(timestamp_ns: int) -> Timestamp:
-    stamp = Timestamp()
-    stamp.FromNanoseconds(int(timestamp_ns))
-    return stamp
-
-
 def encode_event(event: FeedbackEvent) -> list[tuple[str, Message]]:
     """The event's two messages: (GUIDANCE_TOPIC, Log) and (GUIDANCE_EVENTS_TOPIC, Struct); write both at its time."""
-    log = Log(timestamp=_timestamp(event.timestamp_ns), level=_LEVELS.get(event.priority, Log.Level.INFO),
+    log = Log(timestamp=timestamp(event.timestamp_ns), level=_LEVELS.get(event.priority, Log.Level.INFO),
               message=event.text, name=LOG_NAME_PREFIX + event.kind)
     fields = Struct()
     fields.update({name: getattr(event, name) for name in (*_STRING_FIELDS, *_NUMBER_FIELDS)})
@@ -65,7 +59,7 @@ def _optional_float(value: object) -> float | None:
 def encode_audio(clip: AudioClip, timestamp_ns: int) -> RawAudio:
     """A clip as a RawAudio for AUDIO_TOPIC: pcm-s16, little-endian, channels interleaved."""
     data = np.ascontiguousarray(clip.samples, dtype="<i2").tobytes()
-    return RawAudio(timestamp=_timestamp(timestamp_ns), data=data, format=AUDIO_FORMAT,
+    return RawAudio(timestamp=timestamp(timestamp_ns), data=data, format=AUDIO_FORMAT,
                     sample_rate=clip.sample_rate, number_of_channels=clip.channels)
 
 

@@ -31,13 +31,14 @@ def wearer_views(reader: RecordingReader, renderer: OverlayRenderer) -> Iterator
     """Per frame, in order, what the wearer saw (RGB uint8)."""
     overlays = reader.messages([OVERLAY_TOPIC])
     pending = next(overlays, None)
-    for index in range(len(reader)):
-        frame = reader.frame(index)
-        while pending is not None and pending[1] < frame.timestamp_ns:
+    for index, time_ns in enumerate(reader.frame_times):
+        while pending is not None and pending[1] < time_ns:
             pending = next(overlays, None)
-        if pending is not None and pending[1] == frame.timestamp_ns:
-            yield decode_rgb(pending[2])
-        elif frame.labels:
+        if pending is not None and pending[1] == time_ns:
+            yield decode_rgb(pending[2])  # the recorded overlay: the frame itself need not be read
+            continue
+        frame = reader.frame(index)
+        if frame.labels:
             yield renderer.render(frame.rgb, frame.labels, frame.depth)
         else:
             yield frame.rgb
@@ -78,9 +79,10 @@ def write_mp4(pictures: Iterator[np.ndarray], path: Path, fps: float) -> int:
 
 def frame_rate(reader: RecordingReader) -> float:
     """The recording's frames a second (30 when it has fewer than two frames)."""
-    if len(reader) < 2:
+    times = reader.frame_times
+    if len(times) < 2:
         return DEFAULT_FPS
-    duration = (reader.frame(-1).timestamp_ns - reader.frame(0).timestamp_ns) / 1e9
+    duration = (times[-1] - times[0]) / 1e9
     return (len(reader) - 1) / duration if duration > 0 else DEFAULT_FPS
 
 

@@ -56,6 +56,11 @@ class RecordingReader:
     def __len__(self) -> int:
         return len(self._frame_times)
 
+    @property
+    def frame_times(self) -> list[int]:
+        """Each frame's time in nanoseconds, first to last, known from the indexes without reading a frame."""
+        return list(self._frame_times)
+
     def frame(self, k: int) -> RGBDFrame:
         """Frame `k` (negative counts from the end), read from its own chunk without reading from the start."""
         if not -len(self) <= k < len(self):
