@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from t4t_ar.cli_export import add_export_parser, cmd_export
+from t4t_ar.cli_view import add_view_parser, cmd_view
 from t4t_ar.cli_run import add_run_parsers, cmd_demo, cmd_run
 from t4t_ar.sources import SOURCE_HELP
 
@@ -123,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_run_parsers(commands)
     add_export_parser(commands)
+    add_view_parser(commands)
 
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
     info.add_argument("recording", metavar="FILE.mcap")
@@ -528,6 +530,7 @@ COMMANDS = {
     ("run", None): cmd_run,
     ("demo", None): cmd_demo,
     ("export", None): cmd_export,
+    ("view", None): cmd_view,
     ("palette", "list"): cmd_palette_list,
     ("palette", "check"): cmd_palette_check,
     ("palette", "preview"): cmd_palette_preview,

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from t4t_ar.cli_view import add_server_options
 from t4t_ar.sources import SOURCE_HELP, SYNTHETIC_PREFIX
 
 DEMO_SCENE = "corridor-glass-door"
@@ -49,6 +50,9 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ply", metavar="MAP.ply", help="also write the voxel world map as PLY")
     parser.add_argument("--threads", type=int, help="network threads (default: all cores)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument("--view", action="store_true",
+                        help="watch the run in the browser as it goes, then play the recording back there")
+    add_server_options(parser)
 
 
 def cmd_run(args: argparse.Namespace) -> None:
@@ -102,10 +106,17 @@ def _run(source, output: Path, args: argparse.Namespace) -> None:
     metadata = {"source": source.description, "segmenter": segmenter.description, "palette": palette.name,
                 "command": "t4t-ar " + " ".join(sys.argv[1:])}
     bar = _LazyBar(total=source.length, unit="frame", desc=output.name, file=sys.stderr, disable=args.json)
+    live = LiveView(args, palette, source.description) if args.view else None
+
+    def on_frame(result) -> None:
+        bar.update()
+        if live is not None:
+            live.show(result)
+
     try:
         with source, RecordingWriter(output, metadata=metadata) as writer, SpeechQueue(Speaker()) as speech:
             try:
-                summary = run(frames_of(source, pipeline), pipeline, writer, speech, on_frame=lambda _: bar.update())
+                summary = run(frames_of(source, pipeline), pipeline, writer, speech, on_frame=on_frame)
             except KeyboardInterrupt:
                 bar.close()
                 raise KeyboardInterrupt(f"{output} keeps the {pipeline.summary.frames} frames written") from None
@@ -113,6 +124,8 @@ def _run(source, output: Path, args: argparse.Namespace) -> None:
         bar.close()
         if pipeline.summary.frames == 0 and output.exists():
             output.unlink()  # nothing was recorded: leave no empty file behind
+        if live is not None and pipeline.summary.frames == 0:
+            live.close()
     if summary.frames == 0:
         from t4t_ar.cli import UserError
 
@@ -124,7 +137,49 @@ def _run(source, output: Path, args: argparse.Namespace) -> None:
         print(json.dumps({"output": str(output), "source": source.description, "segmenter": segmenter.description,
                           "ply": str(ply) if ply else None, **summary.as_dict()}, indent=2))
         return
-    print(describe_summary(summary, output, source.description, segmenter.description, ply))
+    print(describe_summary(summary, output, source.description, segmenter.description, ply), flush=True)
+    if live is not None:
+        live.play_back(output)
+
+
+class LiveView:
+    """`run --view`: the viewer on the frames as they are processed, then on the finished recording."""
+
+    def __init__(self, args: argparse.Namespace, palette, what: str) -> None:
+        from t4t_ar.cli_view import palette_folder, start_server, viewer_url
+        from t4t_ar.viewer.app import Viewer
+        from t4t_ar.viewer.live import LiveFeed
+        from t4t_ar.viewer.timeline import Timeline
+
+        self.args, self.palette, self.palette_dir = args, palette, palette_folder(args.palettes)
+        self.server = start_server(args.host, args.port)
+        self.feed = LiveFeed(Timeline())
+        self.viewer = Viewer(self.server, self.feed, self.feed.timeline, palette, self.palette_dir,
+                             title=f"live: {what}", live=True)
+        print(f"watching the run live at {viewer_url(self.server)}", file=sys.stderr, flush=True)
+
+    def show(self, result) -> None:
+        """Shows a finished frame (the viewer draws the newest it has when it is free)."""
+        self.viewer.request(self.feed.add(result))
+
+    def play_back(self, output: Path) -> None:
+        """Replaces the live view by playback of the recording, served until Ctrl-C."""
+        from t4t_ar.cli_view import open_recording, serve
+        from t4t_ar.record import RecordingReader
+
+        self.viewer.close()
+        self.server.gui.reset()
+        self.server.scene.reset()
+        with RecordingReader(output) as reader:
+            viewer, loader = open_recording(self.server, reader, self.palette, self.palette_dir, [])
+            serve(self.server, f"{output.name}: {len(reader)} frames")
+            viewer.close()
+            loader.stop()
+
+    def close(self) -> None:
+        """Stops the viewer (a run that recorded nothing)."""
+        self.viewer.close()
+        self.server.stop()
 
 
 class _LazyBar:

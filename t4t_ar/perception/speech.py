@@ -7,6 +7,7 @@ Synthesis runs on a background thread (`SpeechQueue`) so that the per-frame loop
 from __future__ import annotations
 
 import functools
+import io
 import queue
 import shutil
 import struct
@@ -14,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+import wave
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +63,17 @@ class AudioClip:
     def duration_s(self) -> float:
         """Length in seconds."""
         return self.samples.shape[0] / self.sample_rate
+
+
+def wav_bytes(clip: AudioClip) -> bytes:
+    """A clip as the bytes of a 16-bit PCM WAV file (what browsers and Rerun play)."""
+    buffer = io.BytesIO()
+    with wave.open(buffer, "wb") as file:
+        file.setnchannels(clip.channels)
+        file.setsampwidth(2)
+        file.setframerate(clip.sample_rate)
+        file.writeframes(np.ascontiguousarray(clip.samples, "<i2").tobytes())
+    return buffer.getvalue()
 
 
 def find_espeak() -> str | None:

@@ -10,14 +10,13 @@ with each head's class names); `world/points` (Points3D in palette colours); `ov
 
 from __future__ import annotations
 
-import io
-import wave
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.perception.speech import wav_bytes
 from t4t_ar.record.codec import decode_calibration, decode_depth, decode_labels
 from t4t_ar.record.events import decode_audio
 from t4t_ar.record.points import decode_points
@@ -108,18 +107,7 @@ def _log(stream, topic: str, message) -> bool:
     elif topic == GUIDANCE_TOPIC:
         stream.log("guidance", rr.TextLog(message.message, level=_LEVELS.get(int(message.level), "INFO")))
     elif topic == AUDIO_TOPIC:
-        stream.log("audio", rr.AssetAudio(contents=_wav(decode_audio(message)), media_type="audio/wav"))
+        stream.log("audio", rr.AssetAudio(contents=wav_bytes(decode_audio(message)), media_type="audio/wav"))
     else:
         return False
     return True
-
-
-def _wav(clip) -> bytes:
-    """A clip as the bytes of a WAV file."""
-    buffer = io.BytesIO()
-    with wave.open(buffer, "wb") as file:
-        file.setnchannels(clip.channels)
-        file.setsampwidth(2)
-        file.setframerate(clip.sample_rate)
-        file.writeframes(np.ascontiguousarray(clip.samples, "<i2").tobytes())
-    return buffer.getvalue()

@@ -152,3 +152,26 @@ def boundary_contrast(shown: np.ndarray, surround: np.ndarray, mask: np.ndarray,
     else:
         inside, around = relative_luminance(shown[touching]), relative_luminance(beside)
     return float(np.percentile(contrast_of_luminances(inside, around), percentile))
+
+
+_LINEAR_OF_BYTE = srgb_to_linear(np.arange(256)).astype(np.float32)
+_LINEAR_STEPS = 4096
+_BYTE_OF_LINEAR = np.rint(linear_to_srgb(np.linspace(0.0, 1.0, _LINEAR_STEPS))).astype(np.uint8)
+
+
+def _to_bytes(linear: np.ndarray) -> np.ndarray:
+    steps = np.clip(linear * np.float32(_LINEAR_STEPS - 1) + np.float32(0.5), 0, _LINEAR_STEPS - 1).astype(np.int32)
+    return _BYTE_OF_LINEAR[steps]
+
+
+def simulate_cvd_image(rgb: np.ndarray, deficiency: str) -> np.ndarray:
+    """A uint8 picture as seen with a deficiency at severity 1: `simulate_cvd` by lookup tables, for video rates."""
+    matrix = machado_matrix(deficiency).astype(np.float32)
+    return _to_bytes(cv2.transform(_LINEAR_OF_BYTE[rgb], matrix))
+
+
+def optical_view_image(world: np.ndarray, light: np.ndarray) -> np.ndarray:
+    """`optical_view` of uint8 pictures by lookup tables, for video rates (uint8)."""
+    linear = cv2.addWeighted(_LINEAR_OF_BYTE[world], OPTICAL_TRANSMISSION, _LINEAR_OF_BYTE[light],
+                             OPTICAL_DISPLAY_GAIN, 0.0)
+    return _to_bytes(linear)

@@ -26,6 +26,11 @@ from t4t_ar.render.contrast import DISPLAY_MODELS
 PALETTE_DIR = Path(__file__).resolve().parents[2] / "palettes"
 """The bundled palettes, and where clinicians save theirs."""
 DEFAULT_PALETTE = "high-contrast"
+BUNDLED_PALETTES: tuple[str, ...] = ("cvd-safe", "high-contrast", "monochrome-outline", "see-through",
+                                     "trans4trans-official", "yellow-on-dark")
+"""The palettes that ship with t4t-ar: the viewer never writes over them, nor saves a palette under their names."""
+PALETTE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
+"""A palette saved by name: letters, digits, '-' and '_', so that it is a plain file name."""
 STYLES: tuple[str, ...] = ("fill", "outline", "hatch", "outline+fill")
 CLASS_FIELDS = ("colour", "opacity", "style", "outline_px", "casing", "label", "show")
 GLOBAL_FIELDS = ("name", "description", "display", "dimming", "edge_enhancement", "label_scale", "defaults", "classes")
@@ -154,16 +159,22 @@ def palette_from_dict(document: dict, path: Path | None = None) -> Palette:
     )
 
 
-def save_palette(palette: Palette, path: str | Path) -> Path:
-    """Writes `palette` as TOML with every field explicit; returns the path."""
-    path = Path(path)
+def palette_toml(palette: Palette) -> str:
+    """The TOML text of `palette`, every field explicit, after a comment saying whom it serves."""
     document = {
         "name": palette.name, "description": palette.description, "display": palette.display,
         "dimming": palette.dimming, "edge_enhancement": palette.edge_enhancement, "label_scale": palette.label_scale,
         "classes": {name: _style_dict(palette.classes[name]) for name in OVERLAY_CLASSES},
     }
+    comment = " ".join(f"{palette.name}: {palette.description}".split())
+    return f"# {comment}\n" + tomli_w.dumps(document)
+
+
+def save_palette(palette: Palette, path: str | Path) -> Path:
+    """Writes `palette` as TOML (through a .partial file, so a reader never sees half of it); returns the path."""
+    path = Path(path)
     partial = path.with_name(path.name + ".partial")
-    partial.write_text(f"# {palette.name}: {palette.description}\n" + tomli_w.dumps(document), encoding="utf-8")
+    partial.write_text(palette_toml(palette), encoding="utf-8")
     partial.replace(path)
     return path
 

@@ -157,3 +157,35 @@ def check_palette(palette: Palette, displays: str = "own") -> PaletteReport:
     problems = [f"{name} is not highlighted" for name in GLASS_STUFF if not palette.classes[name].show]
     reports = {display: display_report(palette, display) for display in DISPLAY_MODELS}
     return PaletteReport(palette, reports, tuple(judged), glass_delta_e(palette), problems)
+
+
+@dataclass(frozen=True)
+class FrameReadout:
+    """A class's contrast in one frame: against the median colour of what lies under it there."""
+
+    name: str
+    share: float
+    background: tuple[int, int, int]
+    contrast: float
+    needed: float
+
+    @property
+    def passed(self) -> bool:
+        """Whether the contrast reaches what the display needs."""
+        return self.contrast >= self.needed
+
+
+def frame_readouts(palette: Palette, regions: np.ndarray, rgb: np.ndarray, display: str,
+                   names: tuple[str, ...]) -> list[FrameReadout]:
+    """Per highlighted class present in a frame (largest first), its contrast on `display` against the scene
+    under it; `regions` holds the renderer's class id per pixel and `names` the class name of each id."""
+    counts = np.bincount(regions.ravel(), minlength=len(names))
+    readouts = []
+    for region_id in np.flatnonzero(counts[1:]) + 1:
+        name = names[region_id]
+        under = rgb[regions == region_id]
+        background = tuple(int(v) for v in np.median(under, axis=0))
+        contrast = class_contrast(palette.classes[name], background, display, palette.dimming)
+        readouts.append(FrameReadout(name, float(counts[region_id] / regions.size), background, contrast,
+                                     MIN_CONTRAST[display]))
+    return sorted(readouts, key=lambda readout: -readout.share)

@@ -1,0 +1,151 @@
+"""`t4t-ar view`: a recording in the browser; also the server behind `t4t-ar run --view`."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import ipaddress
+import sys
+import threading
+from pathlib import Path
+
+LOOPBACK = "127.0.0.1"
+DEFAULT_PORT = 8080
+
+
+def add_view_parser(commands: argparse._SubParsersAction) -> None:
+    """The view subcommand."""
+    view = commands.add_parser("view", help="a recording in the browser: world view, wearer view, palette panel")
+    view.add_argument("recording", metavar="FILE.mcap")
+    view.add_argument("--palette", default="high-contrast", help="palette to start with (default: high-contrast)")
+    view.add_argument("--wearer", action="store_true", help="start in the wearer view (HoloLens-like)")
+    view.add_argument("--display", choices=("video", "optical"),
+                      help="see-through display to show (default: the palette's own)")
+    add_server_options(view)
+
+
+def add_server_options(parser: argparse.ArgumentParser) -> None:
+    """--host, --port and --palettes, shared by view and run --view."""
+    parser.add_argument("--host", default=LOOPBACK,
+                        help=f"address to serve on (default: {LOOPBACK}, this machine only)")
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default: {DEFAULT_PORT}; the next "
+                        "free one if taken)")
+    parser.add_argument("--palettes", metavar="DIR",
+                        help="where the palette panel finds and saves palettes (default: the palettes/ folder)")
+
+
+def cmd_view(args: argparse.Namespace) -> None:
+    from t4t_ar.cli import UserError
+    from t4t_ar.record import RecordingReader
+
+    source = Path(args.recording)
+    if not source.is_file():
+        raise UserError(f"{source}: no such recording")
+    from t4t_ar.render.palette import load_palette
+
+    palette, palette_dir = load_palette(args.palette), palette_folder(args.palettes)
+    reader = RecordingReader(source)
+    try:
+        if len(reader) == 0:
+            raise UserError(f"{source}: holds no t4t-ar camera frames (is it a recording of another program?)")
+        notes = []
+        if reader.recovered:
+            notes.append(f"{source.name} is damaged: showing the {len(reader)} frames recovered")
+            print(f"t4t-ar: warning: {source} is damaged; showing the {len(reader)} frames recovered",
+                  file=sys.stderr)
+        server = start_server(args.host, args.port)
+        viewer, loader = open_recording(server, reader, palette, palette_dir, notes, wearer=args.wearer,
+                                        display=args.display)
+        serve(server, f"{source.name}: {len(reader)} frames")
+        viewer.close()
+        loader.stop()
+    finally:
+        reader.close()
+
+
+def open_recording(server, reader, palette, palette_dir: Path, notes: list[str], **view_options):
+    """A Viewer over a recording, with its timeline loading in the background; returns (viewer, loader)."""
+    from t4t_ar.perception.scene import SceneAnalyser
+    from t4t_ar.render.overlay import OverlayRenderer
+    from t4t_ar.viewer.app import RecordingFeed, Viewer
+    from t4t_ar.viewer.frame_scene import frame_scene, scene_cloud
+    from t4t_ar.viewer.timeline import Timeline, TimelineLoader
+
+    feed = RecordingFeed(reader)
+    first = feed.scene(0)
+    if first.labels is None:
+        notes.append("no labels in this recording: shown plainly, nothing highlighted")
+    if not first.has_pose:
+        notes.append("no poses in this recording: the camera stays at the origin")
+    timeline = Timeline(reader.frame_times)
+    analyser, renderer = SceneAnalyser(), OverlayRenderer(palette)
+
+    def map_from_frame(frame):
+        return scene_cloud(frame_scene(0, frame, analyser), renderer) if frame.pose is not None else None
+
+    loader = TimelineLoader(reader.path, timeline, map_from_frame).start()
+    viewer = Viewer(server, feed, timeline, palette, palette_dir, title=reader.path.name, notes=notes,
+                    **view_options)
+    viewer.request(0)
+    return viewer, loader
+
+
+def start_server(host: str, port: int):
+    """A viser server on host:port (the next free port if taken); warns when it is reachable from the network."""
+    import logging
+
+    import viser
+
+    from t4t_ar.cli import UserError
+
+    if not 0 <= port <= 65535:
+        raise UserError(f"--port {port}: a port is 0 to 65535")
+    if not _is_loopback(host):
+        print(f"t4t-ar: warning: serving on {host}: anyone who can reach this machine on the network can watch",
+              file=sys.stderr)
+    logging.getLogger("websockets").setLevel(logging.CRITICAL)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own banner; t4t-ar prints the URL
+            server = viser.ViserServer(host=host, port=port, label="t4t-ar", verbose=False)
+    except OSError as error:
+        raise UserError(f"cannot serve on {host}:{port} ({error.strerror or error})") from None
+    return server
+
+
+def viewer_url(server) -> str:
+    """The address to open."""
+    host = server.get_host()
+    shown = "localhost" if _is_loopback(host) else host
+    return f"http://{shown}:{server.get_port()}"
+
+
+def serve(server, what: str) -> None:
+    """Prints the URL and serves until Ctrl-C."""
+    print(f"viewing {what} at {viewer_url(server)} (Ctrl-C to stop)", flush=True)
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
+    finally:
+        server.stop()
+
+
+def palette_folder(name: str | None) -> Path:
+    """The folder the palette panel lists and saves into (default: the project's palettes/)."""
+    from t4t_ar.cli import UserError
+    from t4t_ar.render.palette import PALETTE_DIR
+
+    folder = Path(name) if name else PALETTE_DIR
+    if not folder.is_dir():
+        raise UserError(f"{folder}: no such folder for palettes")
+    return folder
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False

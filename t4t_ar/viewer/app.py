@@ -1,0 +1,526 @@
+"""The viewer: a recording (or a live run) in the browser through viser.
+
+The world view shows the accumulated map, the walk, the camera with its picture, glass made solid as translucent
+meshes and guidance events as labels where they were; the wearer view locks the browser's camera to the
+recorded head pose and field of view and shows what the wearer saw, on a video or an additive optical
+see-through display, with the holograms anchored in the world. Frames are drawn on one worker thread that
+always takes the newest request, so scrubbing never queues up stale frames.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from t4t_ar.frames import CameraIntrinsics
+from t4t_ar.perception.fusion import PointCloud
+from t4t_ar.perception.guidance import FeedbackEvent
+from t4t_ar.perception.scene import SceneAnalyser
+from t4t_ar.perception.speech import wav_bytes
+from t4t_ar.record.reader import RecordingReader
+from t4t_ar.render.palette import Palette
+from t4t_ar.viewer.frame_scene import (
+    FrameScene, as_seen_by, frame_scene, glass_mesh, overlay_picture, scene_cloud, wearer_picture,
+)
+from t4t_ar.viewer.palette_panel import PalettePanel
+from t4t_ar.viewer.timeline import TimedClip, Timeline
+
+SPEEDS = {"0.25×": 0.25, "0.5×": 0.5, "1×": 1.0, "2×": 2.0, "4×": 4.0}
+DISPLAYS = {"video see-through": "video", "optical see-through (additive)": "optical"}
+MAX_MAP_POINTS = 150_000
+"""At most this many map points go to the browser (an even, seeded sample of the capped voxel map)."""
+EVENT_LABEL_S = 10.0
+"""Guidance events stay labelled in 3D for this long after they happened."""
+GLASS_OPACITY = 0.45
+UNPLACED_EVENT_M = 1.5
+"""An event without a distance is labelled this far along its bearing."""
+PRIORITY_COLOURS = {0: (255, 60, 40), 1: (255, 170, 0), 2: (80, 200, 255)}
+_CACHED_SCENES = 8
+
+
+class FrameFeed(Protocol):
+    """Where the viewer's frames come from."""
+
+    def __len__(self) -> int: ...
+
+    def scene(self, index: int) -> FrameScene: ...
+
+
+class RecordingFeed:
+    """A recording's frames by seeking, with their glass planes found, and the last few kept."""
+
+    def __init__(self, reader: RecordingReader) -> None:
+        self.reader = reader
+        self._analyser = SceneAnalyser()
+        self._cache: OrderedDict[int, FrameScene] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self.reader)
+
+    def scene(self, index: int) -> FrameScene:
+        """Frame `index` as a FrameScene."""
+        with self._lock:
+            if index not in self._cache:
+                self._cache[index] = frame_scene(index, self.reader.frame(index), self._analyser)
+                if len(self._cache) > _CACHED_SCENES:
+                    self._cache.popitem(last=False)
+            self._cache.move_to_end(index)
+            return self._cache[index]
+
+
+def letterboxed(picture: np.ndarray, intrinsics: CameraIntrinsics, aspect: float) -> tuple[np.ndarray, float]:
+    """The picture padded with black to the browser's aspect, centred on the principal point, and the vertical
+    field of view (radians) that makes it line up with the 3D scene (the browser stretches the background)."""
+    k = intrinsics
+    half_x = max(k.cx, k.width - k.cx) / k.fx
+    half_y = max(k.cy, k.height - k.cy) / k.fy
+    if half_x / half_y < aspect:
+        half_x = half_y * aspect
+    else:
+        half_y = half_x / aspect
+    width, height = round(2 * half_x * k.fx), round(2 * half_y * k.fy)
+    left, top = round(half_x * k.fx - k.cx), round(half_y * k.fy - k.cy)
+    padded = np.zeros((height, width, 3), np.uint8)
+    padded[top:top + picture.shape[0], left:left + picture.shape[1]] = picture
+    return padded, 2.0 * math.atan(half_y)
+
+
+def event_position(event: FeedbackEvent, world_from_camera: np.ndarray) -> np.ndarray:
+    """Where an event points in the world: along its bearing, level in the camera frame, at its distance."""
+    bearing = math.radians(event.bearing_deg or 0.0)
+    distance = event.distance_m if event.distance_m and math.isfinite(event.distance_m) else UNPLACED_EVENT_M
+    camera = np.array([math.sin(bearing), 0.0, math.cos(bearing)]) * distance
+    return world_from_camera[:3, :3] @ camera + world_from_camera[:3, 3]
+
+
+def world_up(world_from_camera: np.ndarray | None) -> tuple[float, float, float]:
+    """The world axis nearest the camera's up (-y in OpenCV's camera frame); -y without a pose."""
+    if world_from_camera is None:
+        return (0.0, -1.0, 0.0)
+    up = -np.asarray(world_from_camera)[:3, 1]
+    axis = int(np.argmax(np.abs(up)))
+    out = [0.0, 0.0, 0.0]
+    out[axis] = float(np.sign(up[axis]))
+    return (out[0], out[1], out[2])
+
+
+def map_sample(cloud: PointCloud, limit: int = MAX_MAP_POINTS) -> PointCloud:
+    """At most `limit` points of a cloud, an even seeded sample."""
+    if len(cloud) <= limit:
+        return cloud
+    keep = np.sort(np.random.default_rng(0).choice(len(cloud), limit, replace=False))
+    return PointCloud(cloud.points[keep], cloud.colours[keep], cloud.labels[keep])
+
+
+class Viewer:
+    """The viser page over a FrameFeed and its Timeline; `live` shows the newest frame instead of playback."""
+
+    def __init__(self, server: viser.ViserServer, feed: FrameFeed, timeline: Timeline, palette: Palette,
+                 palette_dir: Path, title: str, notes: list[str] | None = None, live: bool = False,
+                 wearer: bool = False, display: str | None = None) -> None:
+        self.server, self.feed, self.timeline, self.live = server, feed, timeline, live
+        self.position = 0
+        self.drawn: FrameScene | None = None
+        self.frames_drawn = 0
+        self.last_draw_s = 0.0
+        self._wanted: int | FrameScene | None = None
+        self._wake = threading.Event()
+        self._stop = threading.Event()
+        self._playing = threading.Event()
+        self._camera_set: dict[int, tuple[np.ndarray, np.ndarray, float]] = {}
+        self._map_shown = (-1, -1)
+        self._map_sent_at = 0.0
+        self._clip_count = 0
+        self._glass_names: list[str] = []
+        self._label_names: list[str] = []
+        self._on_drawn: list[Callable[[FrameScene], None]] = []
+        server.gui.configure_theme(control_width="large", dark_mode=True)
+        server.gui.add_markdown(f"**{title}**" + "".join(f"\n\n⚠ {note}" for note in notes or []))
+        self._add_playback()
+        self._add_view(wearer, display or palette.display)
+        self.panel = PalettePanel(server, palette, palette_dir, on_change=self._restyle)
+        self._add_scene()
+        self._apply_view()
+        server.on_client_connect(self._connected)
+        self._worker = threading.Thread(target=self._draw_loop, name="viewer-draw", daemon=True)
+        self._worker.start()
+        self._player = None if live else threading.Thread(target=self._play_loop, name="viewer-play", daemon=True)
+        if self._player is not None:
+            self._player.start()
+
+    # --- requests -----------------------------------------------------------------------------------------------
+
+    def request(self, target: int | FrameScene) -> None:
+        """Shows a frame (an index of the feed, or a live scene) as soon as the worker is free."""
+        self.position = target if isinstance(target, int) else target.index
+        self._wanted = target
+        self._wake.set()
+
+    def seek(self, index: int) -> None:
+        """Moves playback to frame `index` (through the slider, so the page shows it too)."""
+        index = int(np.clip(index, 0, max(len(self.feed) - 1, 0)))
+        if self.slider.value == index:
+            self.request(index)
+        else:
+            self.slider.value = index
+
+    def on_drawn(self, callback: Callable[[FrameScene], None]) -> None:
+        """Calls `callback` after each frame is drawn (for tests and benchmarks)."""
+        self._on_drawn.append(callback)
+
+    def close(self) -> None:
+        """Stops the worker threads and waits for a frame being drawn."""
+        self._stop.set()
+        self._wake.set()
+        self._playing.set()
+        for thread in (self._worker, self._player):
+            if thread is not None:
+                thread.join(timeout=10)
+
+    # --- GUI ----------------------------------------------------------------------------------------------------
+
+    def _add_playback(self) -> None:
+        gui = self.server.gui
+        count = len(self.feed)
+        with gui.add_folder("Playback", visible=not self.live):
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
+            self.play.on_click(lambda _: self.toggle_play())
+            self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="1×")
+            self.slider = gui.add_slider("Frame", 0, max(count - 1, 1), 1, 0, disabled=count < 2)
+            self.slider.on_update(lambda _: self.request(int(self.slider.value)))
+            steps = gui.add_button_group("Step", ("◀ frame", "frame ▶"))
+            steps.on_click(lambda event: self.seek(self.position + (1 if event.target.value == "frame ▶" else -1)))
+            self.events = gui.add_dropdown("Guidance events", ("(none yet)",), hint="jump to an event")
+            # Only a choice made on the page jumps: the options change as events load, which changes the value too.
+            self.events.on_update(lambda event: self._jump_to_event() if event.client is not None else None)
+            jumps = gui.add_button_group("Event", ("◀ event", "event ▶"))
+            jumps.on_click(lambda event: self.next_event(1 if event.target.value == "event ▶" else -1))
+            self.speech = gui.add_checkbox("Speech audio", True, hint="play the recorded speech in the browser")
+            self.audio = gui.add_html("")
+        self.status = gui.add_markdown("")
+
+    def _add_view(self, wearer: bool, display: str) -> None:
+        gui = self.server.gui
+        with gui.add_folder("View"):
+            self.wearer = gui.add_checkbox("Wearer view", wearer,
+                                           hint="HoloLens-like: the camera locked to the recorded head pose")
+            self.wearer.on_update(lambda _: self._switch_view())
+            chosen = next(label for label, model in DISPLAYS.items() if model == display)
+            self.display = gui.add_dropdown("Display", tuple(DISPLAYS), initial_value=chosen,
+                                            hint="video see-through, or optical: the overlay's light added")
+            self.display.on_update(lambda _: self._restyle())
+            self.frustum_shows = gui.add_dropdown("Camera shows", ("overlay", "colour"), initial_value="overlay")
+            self.frustum_shows.on_update(lambda _: self._restyle())
+
+    def _add_scene(self) -> None:
+        scene = self.server.scene
+        self._up_known = False
+        self.frustum = scene.add_camera_frustum("/world/camera", fov=1.0, aspect=4 / 3, scale=0.35,
+                                                color=(255, 220, 0), thickness=0.012)
+        self.frame_points = scene.add_point_cloud("/world/frame_points", np.zeros((1, 3), np.float32),
+                                                  np.zeros((1, 3), np.uint8), point_size=0.035, visible=False)
+
+    @property
+    def display_model(self) -> str:
+        """The active display model, video or optical."""
+        return DISPLAYS[self.display.value]
+
+    # --- playback -----------------------------------------------------------------------------------------------
+
+    def toggle_play(self) -> None:
+        """Plays from the frame on view (from the start when at the end), or pauses."""
+        if self._playing.is_set():
+            self._pause()
+            return
+        if self.position >= len(self.feed) - 1:
+            self.seek(0)
+        self.play.label, self.play.icon = "Pause", viser.Icon.PLAYER_PAUSE
+        self._playing.set()
+
+    def _pause(self) -> None:
+        self._playing.clear()
+        self.play.label, self.play.icon = "Play", viser.Icon.PLAYER_PLAY
+
+    def _play_loop(self) -> None:
+        """Follows the recording's own clock at the chosen speed, skipping frames rather than falling behind."""
+        times = self.timeline.frame_times
+        while not self._stop.is_set():
+            self._playing.wait()
+            start_index, start_wall, speed = self.position, time.perf_counter(), SPEEDS[self.speed.value]
+            while self._playing.is_set() and not self._stop.is_set():
+                if SPEEDS[self.speed.value] != speed:
+                    start_index, start_wall, speed = self.position, time.perf_counter(), SPEEDS[self.speed.value]
+                elapsed_ns = int((time.perf_counter() - start_wall) * speed * 1e9)
+                index = self.timeline.frame_at(times[start_index] + elapsed_ns)
+                if index > self.position:
+                    previous = self.position
+                    self.seek(index)
+                    self._play_audio(self.timeline.clips_between(previous + 1, index))
+                if index >= len(self.feed) - 1:
+                    self._pause()
+                    break
+                time.sleep(0.01)
+
+    def _play_audio(self, clips: list[TimedClip]) -> None:
+        if not clips or not self.speech.value:
+            return
+        self._clip_count += 1
+        data = base64.b64encode(wav_bytes(clips[-1].clip)).decode("ascii")
+        self.audio.content = (f'<audio controls autoplay data-clip="{self._clip_count}" style="width:100%" '
+                              f'src="data:audio/wav;base64,{data}"></audio>')
+
+    def _event_options(self) -> tuple[str, ...]:
+        return tuple(self._event_label(frame, event) for frame, event in self.timeline.events())
+
+    def _event_label(self, frame: int, event: FeedbackEvent) -> str:
+        seconds = (self.timeline.frame_times[frame] - self.timeline.frame_times[0]) / 1e9
+        return f"{seconds:5.1f} s  {event.text}"
+
+    def _refresh_events(self) -> None:
+        options = self._event_options()
+        if options and tuple(self.events.options) != options:
+            self.events.options = options
+            self.slider.marks = tuple(frame for frame, _ in self.timeline.events())
+
+    def _jump_to_event(self) -> None:
+        for frame, event in self.timeline.events():
+            if self._event_label(frame, event) == self.events.value:
+                self.seek(frame)
+                self._play_audio(self.timeline.clips_between(frame, frame + 90)[:1])
+                return
+
+    def next_event(self, direction: int) -> None:
+        """Jumps to the next (1) or previous (-1) guidance event and plays its speech."""
+        frames = [frame for frame, _ in self.timeline.events()]
+        later = [f for f in frames if (f > self.position if direction > 0 else f < self.position)]
+        if later:
+            target = min(later) if direction > 0 else max(later)
+            self.seek(target)
+            self._play_audio(self.timeline.clips_between(target, target + 90)[:1])
+
+    # --- drawing ------------------------------------------------------------------------------------------------
+
+    def _restyle(self) -> None:
+        self._map_shown = (-1, -1)
+        self.request(self.drawn if self.live and self.drawn is not None else self.position)
+
+    def _draw_loop(self) -> None:
+        while not self._stop.is_set():
+            if not self._wake.wait(timeout=1.0):
+                self._refresh_world()
+                continue
+            self._wake.clear()
+            target = self._wanted
+            if target is None:
+                continue
+            try:
+                scene = target if isinstance(target, FrameScene) else self.feed.scene(target)
+            except Exception as error:  # a damaged frame is reported on the page, not fatal
+                self.status.content = f"**Frame {target} cannot be read:** {error}"
+                continue
+            start = time.perf_counter()
+            self._draw(scene)
+            self.last_draw_s = time.perf_counter() - start
+            self.frames_drawn += 1
+            for callback in self._on_drawn:
+                callback(scene)
+
+    def _draw(self, scene: FrameScene) -> None:
+        self.drawn = scene
+        if not self._up_known:
+            self.server.scene.set_up_direction(world_up(scene.world_from_camera if scene.has_pose else None))
+            self._up_known = True
+        display, vision = self.display_model, self.panel.vision.value
+        renderer = self.panel.renderer(display)
+        overlay = as_seen_by(overlay_picture(scene, renderer), vision)
+        picture = overlay if self.frustum_shows.value == "overlay" else as_seen_by(scene.frame.rgb, vision)
+        k = scene.frame.intrinsics
+        with self.server.atomic():
+            self.frustum.fov = 2.0 * math.atan(k.height / (2.0 * k.fy))
+            self.frustum.aspect = k.width / k.height
+            self.frustum.image = picture
+            self._place(self.frustum, scene.world_from_camera)
+            self._draw_frame_points(scene, renderer, vision)
+            self._draw_glass(scene, renderer, vision)
+            self._draw_events(scene)
+            self._refresh_world(force=False)
+        wearer = as_seen_by(wearer_picture(scene, renderer), vision) if self.wearer.value else None
+        for client in list(self.server.get_clients().values()):
+            if wearer is not None:
+                self._wear(client, scene, wearer)
+        regions = renderer.regions(scene.labels) if scene.labels is not None else None
+        self.panel.show_readouts(regions, scene.frame.rgb, display)
+        self.status.content = self._status(scene)
+
+    def _draw_frame_points(self, scene: FrameScene, renderer, vision: str) -> None:
+        cloud = scene_cloud(scene, renderer)
+        if cloud is None or len(cloud) == 0:
+            self.frame_points.visible = False
+            return
+        self.frame_points.points = cloud.points
+        self.frame_points.colors = as_seen_by(cloud.colours[None], vision)[0]
+        self.frame_points.visible = not self.wearer.value
+
+    def _draw_glass(self, scene: FrameScene, renderer, vision: str) -> None:
+        for name in self._glass_names:
+            self.server.scene.remove_by_name(name)
+        self._glass_names = []
+        if scene.analysis is None:
+            return
+        for number, surface in enumerate(scene.analysis.glass):
+            style = renderer.palette.classes[surface.name]
+            mesh = glass_mesh(surface, scene.frame.intrinsics, scene.world_from_camera)
+            if mesh is None or not style.show:
+                continue
+            colour = tuple(int(v) for v in as_seen_by(np.array([[style.colour]], np.uint8), vision)[0, 0])
+            name = f"/world/glass/{number}"
+            self.server.scene.add_mesh_simple(name, mesh[0], mesh[1], color=colour, opacity=GLASS_OPACITY,
+                                              side="double", material="toon3", flat_shading=True,
+                                              cast_shadow=False, receive_shadow=False)
+            self._glass_names.append(name)
+
+    def _draw_events(self, scene: FrameScene) -> None:
+        for name in self._label_names:
+            self.server.scene.remove_by_name(name)
+        self._label_names = []
+        now = self.timeline.frame_times[scene.index] if scene.index < len(self.timeline.frame_times) else 0
+        past = [(frame, event) for frame, event in self.timeline.events() if frame <= scene.index]
+        positions, colours = [], []
+        for number, (frame, event) in enumerate(past):
+            pose = self.timeline.pose(frame)
+            where = event_position(event, pose if pose is not None else np.eye(4))
+            positions.append(where)
+            colours.append(PRIORITY_COLOURS.get(event.priority, (255, 255, 255)))
+            if (now - self.timeline.frame_times[frame]) / 1e9 <= EVENT_LABEL_S:
+                name = f"/world/events/label_{number}"
+                self.server.scene.add_label(name, event.text, position=where, anchor="bottom-center",
+                                            font_screen_scale=1.3)
+                self._label_names.append(name)
+        if positions:
+            self.server.scene.add_point_cloud("/world/events/markers", np.array(positions, np.float32),
+                                              np.array(colours, np.uint8), point_size=0.08, point_shape="circle",
+                                              visible=not self.wearer.value)
+
+    def _refresh_world(self, force: bool = True) -> None:
+        """Sends the map and walk when they have grown (at most once a second unless restyled) and the events."""
+        if not self.live:
+            self._refresh_events()
+        version = self.timeline.map_version
+        if self._map_shown == (version, len(self.timeline.trajectory())):
+            return
+        if not force and self._map_shown[0] >= 0 and time.perf_counter() - self._map_sent_at < 1.0:
+            return
+        self._map_sent_at = time.perf_counter()
+        self._map_shown = (version, len(self.timeline.trajectory()))
+        renderer = self.panel.renderer(self.display_model)
+        cloud = map_sample(self.timeline.map_cloud())
+        visible = not self.wearer.value
+        if len(cloud):
+            table = renderer.tables.colour.reshape(256, 3)
+            colours = np.where(cloud.labels[:, None] > 0, table[cloud.labels], cloud.colours)
+            colours = as_seen_by(colours[None].astype(np.uint8), self.panel.vision.value)[0]
+            self.server.scene.add_point_cloud("/world/map", cloud.points, colours, point_size=0.04,
+                                              visible=visible)
+        walk = self.timeline.trajectory()
+        if len(walk) >= 2:
+            segments = np.stack([walk[:-1], walk[1:]], axis=1)
+            self.server.scene.add_line_segments("/world/trajectory", segments, (255, 255, 255), thickness=0.02,
+                                                visible=visible)
+
+    def _status(self, scene: FrameScene) -> str:
+        times = self.timeline.frame_times
+        seconds = (times[scene.index] - times[0]) / 1e9 if scene.index < len(times) else 0.0
+        total = (times[-1] - times[0]) / 1e9 if times else 0.0
+        lines = [f"**Frame {scene.index + 1} of {max(len(self.feed), scene.index + 1)}** · {seconds:.1f} s of "
+                 f"{total:.1f} s"]
+        if scene.analysis is not None:
+            for surface in scene.analysis.glass:
+                if surface.distance_m is not None:
+                    lines.append(f"{surface.name}: {surface.distance_m:.1f} m, {surface.bearing_deg:+.0f}°")
+        return "\n\n".join(lines)
+
+    # --- cameras ------------------------------------------------------------------------------------------------
+
+    @staticmethod
+    def _place(handle, world_from_camera: np.ndarray) -> None:
+        handle.wxyz = vtf.SO3.from_matrix(world_from_camera[:3, :3]).wxyz
+        handle.position = world_from_camera[:3, 3]
+
+    def _wear(self, client: viser.ClientHandle, scene: FrameScene, picture: np.ndarray) -> None:
+        try:
+            aspect = client.camera.aspect
+        except AssertionError:  # the browser has not said its size yet; its first camera message redraws
+            aspect = 16 / 10
+        padded, fov = letterboxed(picture, scene.frame.intrinsics, aspect)
+        client.scene.set_background_image(padded, format="jpeg", jpeg_quality=85)
+        wxyz = vtf.SO3.from_matrix(scene.world_from_camera[:3, :3]).wxyz
+        position = scene.world_from_camera[:3, 3]
+        self._camera_set[client.client_id] = (wxyz, position, aspect)
+        with client.atomic():
+            client.camera.fov = fov
+            client.camera.near = 0.05
+            client.camera.wxyz = wxyz
+            client.camera.position = position
+
+    def _camera_moved(self, camera: viser.CameraHandle) -> None:
+        """While the wearer view is on, a camera the user moved snaps back onto the head pose, and a browser whose
+        window changed shape gets the picture padded anew."""
+        wanted = self._camera_set.get(camera.client.client_id)
+        if not self.wearer.value or wanted is None:
+            return
+        wxyz, position, aspect = wanted
+        if abs(camera.aspect - aspect) > 0.01 * aspect:
+            self._restyle()
+            return
+        if np.allclose(camera.position, position, atol=1e-3) and abs(abs(float(np.dot(camera.wxyz, wxyz))) - 1) < 1e-5:
+            return
+        with camera.client.atomic():
+            camera.wxyz, camera.position = wxyz, position
+
+    def _switch_view(self) -> None:
+        self._apply_view()
+        self._restyle()
+
+    def _apply_view(self) -> None:
+        """Shows the world (map, walk, camera) in the world view; the wearer view shows what the wearer saw."""
+        wearing = self.wearer.value
+        for name in ("/world/map", "/world/trajectory"):
+            self.server.scene.remove_by_name(name)
+        self._map_shown = (-1, -1)
+        self.frustum.visible = not wearing
+        self.frame_points.visible = False
+        if not wearing:
+            self._camera_set.clear()
+            for client in list(self.server.get_clients().values()):
+                client.scene.set_background_image(None)
+                self._third_person(client)
+
+    def _third_person(self, client: viser.ClientHandle) -> None:
+        """A camera behind and above the current head pose, looking ahead of it."""
+        pose = self.drawn.world_from_camera if self.drawn is not None else np.eye(4)
+        up = np.array(world_up(pose))
+        forward = pose[:3, 2] - up * float(np.dot(pose[:3, 2], up))
+        forward /= max(float(np.linalg.norm(forward)), 1e-6)
+        head = pose[:3, 3]
+        with client.atomic():
+            client.camera.up_direction = up
+            client.camera.position = head - 3.0 * forward + 2.0 * up
+            client.camera.look_at = head + 1.5 * forward
+            client.camera.fov = math.radians(60)
+
+    def _connected(self, client: viser.ClientHandle) -> None:
+        client.camera.on_update(self._camera_moved)
+        if not self.wearer.value:
+            self._third_person(client)
+        self._restyle()

@@ -1,0 +1,122 @@
+"""FrameScene: one frame as the viewer shows it, with what a palette makes of it (overlay, wearer's view, cloud,
+glass surfaces as meshes in the world)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from t4t_ar.frames import CameraIntrinsics, RGBDFrame
+from t4t_ar.perception.fusion import PointCloud, frame_cloud
+from t4t_ar.perception.scene import GlassSurface, SceneAnalyser, SceneAnalysis
+from t4t_ar.perception.segmenter import OracleSegmenter
+from t4t_ar.render.contrast import optical_view_image, simulate_cvd_image
+from t4t_ar.render.overlay import OverlayRenderer
+
+CLOUD_STRIDE = 8
+MESH_CELL_PX = 12
+"""Glass meshes are made of the region's 12-pixel cells laid onto its plane, so concave regions stay exact."""
+VISIONS = ("normal", "protan", "deutan", "tritan")
+
+_ORACLE = OracleSegmenter()
+
+
+@dataclass(frozen=True)
+class FrameScene:
+    """One frame for the viewer: images, labels (None when the recording has none), pose and its analysis."""
+
+    index: int
+    frame: RGBDFrame
+    world_from_camera: np.ndarray
+    has_pose: bool
+    analysis: SceneAnalysis | None
+
+    @property
+    def labels(self) -> dict[str, np.ndarray] | None:
+        """The frame's label maps, when recorded."""
+        return self.frame.labels or None
+
+    @property
+    def depth(self) -> np.ndarray | None:
+        """Depth in metres with glass made solid when labelled, else as measured; None without any."""
+        if self.analysis is not None:
+            return self.analysis.depth
+        return self.frame.depth if (self.frame.depth > 0).any() else None
+
+
+def frame_scene(index: int, frame: RGBDFrame, analyser: SceneAnalyser) -> FrameScene:
+    """A frame with its glass planes found from its labels (no analysis without labels or depth)."""
+    analysis = None
+    if frame.labels and (frame.depth > 0).any():
+        analysis = analyser.analyse(frame, _ORACLE.segment(frame))
+    pose = frame.pose.world_from_camera if frame.pose is not None else np.eye(4)
+    return FrameScene(index, frame, np.asarray(pose, np.float64), frame.pose is not None, analysis)
+
+
+def overlay_picture(scene: FrameScene, renderer: OverlayRenderer) -> np.ndarray:
+    """What the display draws (video: the composite; optical: its light on black); the colour image without labels."""
+    if scene.labels is None:
+        return scene.frame.rgb
+    return renderer.render(scene.frame.rgb, scene.labels, scene.depth, depth_is_solid=scene.analysis is not None)
+
+
+def wearer_picture(scene: FrameScene, renderer: OverlayRenderer) -> np.ndarray:
+    """What the wearer sees: on video the composite, on optical the world through the visor plus the display's light."""
+    shown = overlay_picture(scene, renderer)
+    if renderer.display == "video" or scene.labels is None:
+        return shown
+    return optical_view_image(scene.frame.rgb, shown)
+
+
+def as_seen_by(picture: np.ndarray, vision: str) -> np.ndarray:
+    """A picture as seen with a colour-vision deficiency (Machado 2009, severity 1), or unchanged for normal."""
+    if vision == "normal":
+        return picture
+    return simulate_cvd_image(picture, vision)
+
+
+def scene_cloud(scene: FrameScene, renderer: OverlayRenderer, stride: int = CLOUD_STRIDE) -> PointCloud | None:
+    """The frame's points in the world, in palette colours where labelled; None without depth."""
+    depth = scene.depth
+    if depth is None:
+        return None
+    regions = renderer.regions(scene.labels) if scene.labels is not None else None
+    table = renderer.tables.colour if regions is not None else None
+    return frame_cloud(depth, scene.frame.intrinsics, scene.world_from_camera, scene.frame.rgb, regions, table,
+                       stride=stride)
+
+
+def glass_mesh(surface: GlassSurface, intrinsics: CameraIntrinsics, world_from_camera: np.ndarray,
+               cell: int = MESH_CELL_PX) -> tuple[np.ndarray, np.ndarray] | None:
+    """(vertices Vx3 in the world, faces Fx3) of a glass region laid onto its plane; None without a plane."""
+    if surface.plane is None:
+        return None
+    rows = np.arange(0, intrinsics.height + cell, cell, dtype=np.float32)
+    columns = np.arange(0, intrinsics.width + cell, cell, dtype=np.float32)
+    x = (columns - np.float32(intrinsics.cx)) / np.float32(intrinsics.fx)
+    y = (rows - np.float32(intrinsics.cy)) / np.float32(intrinsics.fy)
+    rays = np.stack(np.broadcast_arrays(x[None, :], y[:, None], np.float32(1)), axis=-1)
+    a, b, c, d = surface.plane
+    facing = rays @ np.array([a, b, c], np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z = -d / facing
+    cell_rows, cell_columns = len(rows) - 1, len(columns) - 1
+    padded = np.zeros((cell_rows * cell, cell_columns * cell), np.float32)
+    padded[: surface.mask.shape[0], : surface.mask.shape[1]] = surface.mask
+    cells = padded.reshape(cell_rows, cell, cell_columns, cell).mean(axis=(1, 3)) >= 0.5
+    corners_ok = (z > 0) & (z < 50)
+    ok = cells & corners_ok[:-1, :-1] & corners_ok[1:, :-1] & corners_ok[:-1, 1:] & corners_ok[1:, 1:]
+    r, k = np.nonzero(ok)
+    if len(r) == 0:
+        return None
+    width = len(columns)
+    top_left, top_right = r * width + k, r * width + k + 1
+    bottom_left, bottom_right = top_left + width, top_right + width
+    faces = np.concatenate([np.stack([top_left, bottom_left, top_right], 1),
+                            np.stack([top_right, bottom_left, bottom_right], 1)])
+    used, faces = np.unique(faces, return_inverse=True)
+    camera = (rays * np.where(corners_ok, z, 0)[..., None]).reshape(-1, 3)[used]
+    pose = np.asarray(world_from_camera, np.float32)
+    vertices = camera @ pose[:3, :3].T + pose[:3, 3]
+    return vertices.astype(np.float32), faces.reshape(-1, 3).astype(np.uint32)
