@@ -7,7 +7,7 @@ import contextlib
 import io
 import ipaddress
 import sys
-import threading
+import time
 from pathlib import Path
 
 LOOPBACK = "127.0.0.1"
@@ -122,9 +122,10 @@ def viewer_url(server) -> str:
 
 def serve(server, what: str) -> None:
     """Prints the URL and serves until Ctrl-C."""
-    print(f"viewing {what} at {viewer_url(server)} (Ctrl-C to stop)", flush=True)
     try:
-        threading.Event().wait()
+        print(f"viewing {what} at {viewer_url(server)} (Ctrl-C to stop)", flush=True)
+        while True:  # short sleeps: a Ctrl-C delivered to another thread is only seen when this one wakes
+            time.sleep(0.25)
     except KeyboardInterrupt:
         print("stopped", file=sys.stderr)
     finally:

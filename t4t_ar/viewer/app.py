@@ -30,7 +30,7 @@ from t4t_ar.perception.speech import wav_bytes
 from t4t_ar.record.reader import RecordingReader
 from t4t_ar.render.palette import Palette
 from t4t_ar.viewer.frame_scene import (
-    FrameScene, as_seen_by, frame_scene, glass_mesh, overlay_picture, scene_cloud, wearer_picture,
+    FrameScene, as_seen_by, frame_scene, glass_mesh, mesh_outline, overlay_picture, scene_cloud, wearer_picture,
 )
 from t4t_ar.viewer.palette_panel import PalettePanel
 from t4t_ar.viewer.timeline import TimedClip, Timeline
@@ -226,6 +226,10 @@ class Viewer:
     def _add_scene(self) -> None:
         scene = self.server.scene
         self._up_known = False
+        # No environment map: SwiftShader and slow machines take seconds to process viser's default one before the
+        # canvas shows, and holograms in flat palette colours (ambient light only) are what the wearer should see.
+        scene.configure_environment_map(hdri=None)
+        scene.add_light_ambient("/lights/ambient", intensity=1.0)
         self.frustum = scene.add_camera_frustum("/world/camera", fov=1.0, aspect=4 / 3, scale=0.35,
                                                 color=(255, 220, 0), thickness=0.012)
         self.frame_points = scene.add_point_cloud("/world/frame_points", np.zeros((1, 3), np.float32),
@@ -385,9 +389,13 @@ class Viewer:
                 continue
             colour = tuple(int(v) for v in as_seen_by(np.array([[style.colour]], np.uint8), vision)[0, 0])
             name = f"/world/glass/{number}"
-            self.server.scene.add_mesh_simple(name, mesh[0], mesh[1], color=colour, opacity=GLASS_OPACITY,
-                                              side="double", material="toon3", flat_shading=True,
-                                              cast_shadow=False, receive_shadow=False)
+            # In the wearer view only the outline: a fill would tint the overlay's colours, tuned for the user.
+            self.server.scene.add_line_segments(f"{name}/outline", mesh_outline(*mesh), colour, thickness=3.0,
+                                                thickness_units="screen")
+            if not self.wearer.value:
+                self.server.scene.add_mesh_simple(f"{name}/pane", mesh[0], mesh[1], color=colour,
+                                                  opacity=GLASS_OPACITY, side="double", material="toon3",
+                                                  flat_shading=True, cast_shadow=False, receive_shadow=False)
             self._glass_names.append(name)
 
     def _draw_events(self, scene: FrameScene) -> None:
@@ -463,7 +471,8 @@ class Viewer:
         except AssertionError:  # the browser has not said its size yet; its first camera message redraws
             aspect = 16 / 10
         padded, fov = letterboxed(picture, scene.frame.intrinsics, aspect)
-        client.scene.set_background_image(padded, format="jpeg", jpeg_quality=85)
+        # PNG: JPEG's chroma subsampling washes out thin coloured stripes, and these colours are tuned for someone.
+        client.scene.set_background_image(padded, format="png")
         wxyz = vtf.SO3.from_matrix(scene.world_from_camera[:3, :3]).wxyz
         position = scene.world_from_camera[:3, 3]
         self._camera_set[client.client_id] = (wxyz, position, aspect)

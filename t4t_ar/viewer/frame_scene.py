@@ -120,3 +120,10 @@ def glass_mesh(surface: GlassSurface, intrinsics: CameraIntrinsics, world_from_c
     pose = np.asarray(world_from_camera, np.float32)
     vertices = camera @ pose[:3, :3].T + pose[:3, 3]
     return vertices.astype(np.float32), faces.reshape(-1, 3).astype(np.uint32)
+
+
+def mesh_outline(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The boundary of a mesh as line segments (Ex2x3): the edges that belong to one face only."""
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    unique, counts = np.unique(edges, axis=0, return_counts=True)
+    return vertices[unique[counts == 1]]
