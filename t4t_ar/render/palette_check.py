@@ -176,9 +176,11 @@ class FrameReadout:
 
 
 def frame_readouts(palette: Palette, regions: np.ndarray, rgb: np.ndarray, display: str,
-                   names: tuple[str, ...]) -> list[FrameReadout]:
+                   names: tuple[str, ...], step: int = 4) -> list[FrameReadout]:
     """Per highlighted class present in a frame (largest first), its contrast on `display` against the scene
-    under it; `regions` holds the renderer's class id per pixel and `names` the class name of each id."""
+    under it; `regions` holds the renderer's class id per pixel and `names` the class name of each id. Every
+    `step`-th pixel each way is counted, which keeps this fast enough to follow playback."""
+    regions, rgb = regions[::step, ::step], rgb[::step, ::step]
     counts = np.bincount(regions.ravel(), minlength=len(names))
     readouts = []
     for region_id in np.flatnonzero(counts[1:]) + 1:

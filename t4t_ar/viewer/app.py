@@ -232,8 +232,6 @@ class Viewer:
         scene.add_light_ambient("/lights/ambient", intensity=1.0)
         self.frustum = scene.add_camera_frustum("/world/camera", fov=1.0, aspect=4 / 3, scale=0.35,
                                                 color=(255, 220, 0), thickness=0.012)
-        self.frame_points = scene.add_point_cloud("/world/frame_points", np.zeros((1, 3), np.float32),
-                                                  np.zeros((1, 3), np.uint8), point_size=0.035, visible=False)
 
     @property
     def display_model(self) -> str:
@@ -369,12 +367,12 @@ class Viewer:
 
     def _draw_frame_points(self, scene: FrameScene, renderer, vision: str) -> None:
         cloud = scene_cloud(scene, renderer)
-        if cloud is None or len(cloud) == 0:
-            self.frame_points.visible = False
+        if cloud is None or len(cloud) == 0 or self.wearer.value:
+            self.server.scene.remove_by_name("/world/frame_points")
             return
-        self.frame_points.points = cloud.points
-        self.frame_points.colors = as_seen_by(cloud.colours[None], vision)[0]
-        self.frame_points.visible = not self.wearer.value
+        # One message with points and colours: two property updates would rebuild the browser's buffers twice.
+        colours = as_seen_by(cloud.colours[None], vision)[0]
+        self.server.scene.add_point_cloud("/world/frame_points", cloud.points, colours, point_size=0.035)
 
     def _draw_glass(self, scene: FrameScene, renderer, vision: str) -> None:
         for name in self._glass_names:
@@ -508,7 +506,6 @@ class Viewer:
             self.server.scene.remove_by_name(name)
         self._map_shown = (-1, -1)
         self.frustum.visible = not wearing
-        self.frame_points.visible = False
         if not wearing:
             self._camera_set.clear()
             for client in list(self.server.get_clients().values()):
@@ -524,8 +521,8 @@ class Viewer:
         head = pose[:3, 3]
         with client.atomic():
             client.camera.up_direction = up
-            client.camera.position = head - 3.0 * forward + 2.0 * up
-            client.camera.look_at = head + 1.5 * forward
+            client.camera.position = head - 4.0 * forward + 3.5 * up
+            client.camera.look_at = head + 2.0 * forward
             client.camera.fov = math.radians(60)
 
     def _connected(self, client: viser.ClientHandle) -> None:

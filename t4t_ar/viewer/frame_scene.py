@@ -124,6 +124,7 @@ def glass_mesh(surface: GlassSurface, intrinsics: CameraIntrinsics, world_from_c
 
 def mesh_outline(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """The boundary of a mesh as line segments (Ex2x3): the edges that belong to one face only."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    unique, counts = np.unique(edges, axis=0, return_counts=True)
-    return vertices[unique[counts == 1]]
+    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1).astype(np.int64)
+    keys, counts = np.unique(edges[:, 0] * len(vertices) + edges[:, 1], return_counts=True)
+    once = keys[counts == 1]
+    return vertices[np.stack([once // len(vertices), once % len(vertices)], axis=1)]

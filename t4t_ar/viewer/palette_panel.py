@@ -48,9 +48,13 @@ def readout_text(readouts: list[FrameReadout]) -> str:
     """The contrast readouts of a frame as a markdown table."""
     if not readouts:
         return "No highlighted class in this frame."
-    rows = [f"| {r.name} | {100 * r.share:.0f}% | {r.contrast:.1f}:1 | {'✓' if r.passed else '✗ below'} "
+    rows = [f"| {r.name} | {_percent(r.share)} | {r.contrast:.1f}:1 | {'✓' if r.passed else '✗ below'} "
             f"{r.needed:g}:1 |" for r in readouts]
     return "| class | of view | contrast | needed |\n|---|---|---|---|\n" + "\n".join(rows)
+
+
+def _percent(share: float) -> str:
+    return "<1%" if share < 0.005 else f"{100 * share:.0f}%"
 
 
 class PalettePanel:

@@ -52,7 +52,9 @@ def test_ones_own_palette_is_replaced_only_when_asked(tmp_path):
 
 def test_a_readout_table_marks_what_falls_short():
     text = readout_text([FrameReadout("glass door", 0.52, (90, 90, 90), 5.26, 4.5),
-                         FrameReadout("window", 0.1, (200, 200, 200), 2.04, 4.5)])
+                         FrameReadout("window", 0.1, (200, 200, 200), 2.04, 4.5),
+                         FrameReadout("door", 0.001, (20, 20, 20), 9.0, 4.5)])
     assert "| glass door | 52% | 5.3:1 | ✓ 4.5:1 |" in text
     assert "| window | 10% | 2.0:1 | ✗ below 4.5:1 |" in text
+    assert "| door | <1% | 9.0:1 | ✓ 4.5:1 |" in text
     assert readout_text([]) == "No highlighted class in this frame."
