@@ -9,6 +9,15 @@ import ipaddress
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the viewer's modules load only when a command serves a page
+    import viser
+
+    from t4t_ar.record import RecordingReader
+    from t4t_ar.render.palette import Palette
+    from t4t_ar.viewer.app import Viewer
+    from t4t_ar.viewer.timeline import TimelineLoader
 
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 8080
@@ -64,7 +73,8 @@ def cmd_view(args: argparse.Namespace) -> None:
         reader.close()
 
 
-def open_recording(server, reader, palette, palette_dir: Path, notes: list[str], **view_options):
+def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: Palette, palette_dir: Path,
+                   notes: list[str], **view_options: object) -> tuple[Viewer, TimelineLoader]:
     """A Viewer over a recording, with its timeline loading in the background; returns (viewer, loader)."""
     from t4t_ar.perception.scene import SceneAnalyser
     from t4t_ar.render.overlay import OverlayRenderer
@@ -91,7 +101,7 @@ def open_recording(server, reader, palette, palette_dir: Path, notes: list[str],
     return viewer, loader
 
 
-def start_server(host: str, port: int):
+def start_server(host: str, port: int) -> viser.ViserServer:
     """A viser server on host:port (the next free port if taken); warns when it is reachable from the network."""
     import logging
 
@@ -113,14 +123,14 @@ def start_server(host: str, port: int):
     return server
 
 
-def viewer_url(server) -> str:
+def viewer_url(server: viser.ViserServer) -> str:
     """The address to open."""
     host = server.get_host()
     shown = "localhost" if _is_loopback(host) else host
     return f"http://{shown}:{server.get_port()}"
 
 
-def serve(server, what: str) -> None:
+def serve(server: viser.ViserServer, what: str) -> None:
     """Prints the URL and serves until Ctrl-C."""
     try:
         print(f"viewing {what} at {viewer_url(server)} (Ctrl-C to stop)", flush=True)

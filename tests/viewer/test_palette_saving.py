@@ -1,4 +1,4 @@
-"""Saving a tuned palette: validated, under a new name, never over a bundled palette, and only knowingly over one's own."""
+"""Saving a tuned palette: validated, under a new name, never over a bundled one, and over one's own only when asked."""
 
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from browser import (
-    browser_page, chromium_screenshot, click_button, colour_share, find_chromium, folder, open_folder,
+    browser_page, chromium_screenshot, click_button, colour_share, find_chromium, open_folder,
     screenshot_until, set_checkbox, set_rgb, set_text, wait_until,
 )
 from cli_runner import t4t_ar
@@ -90,33 +90,28 @@ def test_the_clients_own_render_shows_video_and_additive_optical_see_through(run
         with browser_page(f"http://127.0.0.1:{free_port}"):
             client = next(iter(server.get_clients().values()))
 
-            def render(display: str, before: np.ndarray | None = None) -> np.ndarray:
+            def render(label: str, display: str) -> tuple[np.ndarray, np.ndarray]:
+                """The client's render once it shows the wearer's picture for `display` (or after 30 s)."""
                 drawn = viewer.frames_drawn
-                viewer.display.value = display
+                viewer.display.value = label
                 wait_until(lambda: viewer.frames_drawn > drawn and client.client_id in viewer._camera_set,
                            timeout_s=20, what=f"the {display} wearer view drawn")
-                deadline = time.monotonic() + 20
-                while True:  # the background texture decodes a little after it arrives
+                expected = wearer_picture(viewer.drawn, viewer.panel.renderer(display))
+                deadline = time.monotonic() + 30
+                while True:  # the new background texture decodes a little after it arrives
                     picture = client.get_render(400, 600, transport_format="png", timeout=30)[..., :3]
-                    shown = colour_share(picture, (0, 0, 0), 2) < 0.9
-                    changed = before is None or np.abs(picture.astype(int) - before).mean() > 2
-                    if (shown and changed) or time.monotonic() > deadline:
-                        return picture
+                    if _difference(picture, expected)[0] <= 8 or time.monotonic() > deadline:
+                        return picture, expected
                     time.sleep(0.3)
 
-            video = render("video see-through")
-            optical = render("optical see-through (additive)", before=video)
-            expected = {display: wearer_picture(viewer.drawn, viewer.panel.renderer(display))
-                        for display in ("video", "optical")}
+            video, expected_video = render("video see-through", "video")
+            optical, expected_optical = render("optical see-through (additive)", "optical")
         # What the browser draws between its black bars is the wearer's picture as the display model makes it (but
         # for the 3D labels and outlines on top), and the two display models differ.
-        for display, picture in (("video", video), ("optical", optical)):
-            shown, wanted = _comparable(_unpadded(picture), expected[display])
-            difference = np.abs(shown - wanted).max(axis=-1)
-            assert np.median(difference) <= 8, display
-            assert (difference > 40).mean() < 0.05, display
-        shown_video, shown_optical = _comparable(_unpadded(video), _unpadded(optical))
-        assert np.abs(shown_video - shown_optical).max(axis=-1).mean() > 10
+        for picture, expected in ((video, expected_video), (optical, expected_optical)):
+            median, large = _difference(picture, expected)
+            assert median <= 8 and large < 0.05
+        assert _difference(video, expected_optical)[0] > 10
     finally:
         viewer.close()
         loader.stop()
@@ -131,9 +126,13 @@ def _unpadded(render: np.ndarray) -> np.ndarray:
     return render[rows[0]:rows[-1] + 1, columns[0]:columns[-1] + 1]
 
 
-def _comparable(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Both pictures at 80x60, where stripes and resampling no longer matter."""
-    return tuple(cv2.resize(p, (80, 60), interpolation=cv2.INTER_AREA).astype(int) for p in (first, second))
+def _difference(render: np.ndarray, picture: np.ndarray) -> tuple[float, float]:
+    """Median and share over 40 of the largest channel difference between a render (bars cut off) and a picture,
+    both at 80x60, where stripes and resampling no longer matter."""
+    shown, wanted = (cv2.resize(p, (80, 60), interpolation=cv2.INTER_AREA).astype(int)
+                     for p in (_unpadded(render), picture))
+    difference = np.abs(shown - wanted).max(axis=-1)
+    return float(np.median(difference)), float((difference > 40).mean())
 
 
 def test_a_run_is_watched_live_and_then_played_back(tmp_path, free_port):
