@@ -37,3 +37,16 @@ def interrupted(args: list[str], output: Path, once_bytes: int, wait_s: float = 
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=60)
     return subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+
+
+def write_foreign_mcap(path: Path) -> None:
+    """An MCAP file written by another program (JSON on a /chatter topic), which t4t-ar must refuse in one line."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as file:
+        writer = Writer(file)
+        writer.start(profile="other", library="someone else")
+        schema = writer.register_schema("chatter", "jsonschema", b"{}")
+        channel = writer.register_channel("/chatter", "json", schema)
+        writer.add_message(channel, log_time=1, publish_time=1, data=b'{"hello": 1}')
+        writer.finish()

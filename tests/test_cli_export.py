@@ -7,9 +7,8 @@ import subprocess
 import cv2
 import numpy as np
 import pytest
-from mcap.writer import Writer
 
-from cli_runner import SCRIPT, assert_user_error, t4t_ar
+from cli_runner import SCRIPT, assert_user_error, t4t_ar, write_foreign_mcap
 from t4t_ar.classes import OVERLAY_CLASSES
 from t4t_ar.perception.fusion import read_ply
 from t4t_ar.record import RecordingReader
@@ -107,19 +106,11 @@ def test_a_truncated_recording_exports_what_was_recovered(run_recording, tmp_pat
     assert 0 < frames < FRAMES
 
 
-def _foreign_mcap(path):
-    with open(path, "wb") as file:
-        writer = Writer(file)
-        writer.start(profile="other", library="someone else")
-        schema = writer.register_schema("chatter", "jsonschema", b"{}")
-        channel = writer.register_channel("/chatter", "json", schema)
-        writer.add_message(channel, log_time=1, publish_time=1, data=b'{"hello": 1}')
-        writer.finish()
 
 
 def test_export_mistakes_get_one_line(run_recording, tmp_path):
     (tmp_path / "notes.mcap").write_text("not a recording at all")
-    _foreign_mcap(tmp_path / "other.mcap")
+    write_foreign_mcap(tmp_path / "other.mcap")
     (tmp_path / "taken.ply").write_bytes(b"keep me")
     (tmp_path / "full").mkdir()
     (tmp_path / "full/old.png").write_bytes(b"")

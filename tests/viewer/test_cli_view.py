@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import urllib.request
 
-from mcap.writer import Writer
 
-from cli_runner import assert_user_error, t4t_ar
+from cli_runner import assert_user_error, t4t_ar, write_foreign_mcap
 from viewer_process import viewer_process
 
 
@@ -22,14 +21,6 @@ def _listening_addresses(port: int) -> set[str]:
     return found
 
 
-def _foreign_mcap(path) -> None:
-    with open(path, "wb") as file:
-        writer = Writer(file)
-        writer.start(profile="other", library="someone else")
-        schema = writer.register_schema("chatter", "jsonschema", b"{}")
-        channel = writer.register_channel("/chatter", "json", schema)
-        writer.add_message(channel, log_time=1, publish_time=1, data=b'{"hello": 1}')
-        writer.finish()
 
 
 def test_view_serves_the_page_on_loopback_only_and_stops_cleanly(run_recording, free_port):
@@ -67,7 +58,7 @@ def test_a_damaged_recording_is_viewed_with_a_warning(run_recording, tmp_path, f
 def test_view_mistakes_get_one_line(run_recording, tmp_path):
     path, _ = run_recording
     (tmp_path / "notes.mcap").write_text("not a recording at all")
-    _foreign_mcap(tmp_path / "other.mcap")
+    write_foreign_mcap(tmp_path / "other.mcap")
     cases = [
         (["view", str(tmp_path / "missing.mcap")], ["missing.mcap: no such recording"]),
         (["view", str(tmp_path / "notes.mcap")], ["notes.mcap"]),
