@@ -44,6 +44,8 @@ EVENT_LABEL_S = 10.0
 GLASS_OPACITY = 0.45
 UNPLACED_EVENT_M = 1.5
 """An event without a distance is labelled this far along its bearing."""
+EVENT_SPEECH_FRAMES = 90
+"""An event's speech is the first clip recorded within this many frames after it (synthesis takes a moment)."""
 PRIORITY_COLOURS = {0: (255, 60, 40), 1: (255, 170, 0), 2: (80, 200, 255)}
 _CACHED_SCENES = 8
 
@@ -149,7 +151,7 @@ class Viewer:
         server.gui.add_markdown(f"**{title}**" + "".join(f"\n\n⚠ {note}" for note in notes or []))
         self._add_playback()
         self._add_view(wearer, display or palette.display)
-        self.panel = PalettePanel(server, palette, palette_dir, on_change=self._restyle)
+        self.panel = PalettePanel(server, palette, palette_dir, on_change=self._recolour)
         self._add_scene()
         self._apply_view()
         server.on_client_connect(self._connected)
@@ -298,8 +300,7 @@ class Viewer:
     def _jump_to_event(self) -> None:
         for frame, event in self.timeline.events():
             if self._event_label(frame, event) == self.events.value:
-                self.seek(frame)
-                self._play_audio(self.timeline.clips_between(frame, frame + 90)[:1])
+                self._go_to_event(frame)
                 return
 
     def next_event(self, direction: int) -> None:
@@ -307,15 +308,23 @@ class Viewer:
         frames = [frame for frame, _ in self.timeline.events()]
         later = [f for f in frames if (f > self.position if direction > 0 else f < self.position)]
         if later:
-            target = min(later) if direction > 0 else max(later)
-            self.seek(target)
-            self._play_audio(self.timeline.clips_between(target, target + 90)[:1])
+            self._go_to_event(min(later) if direction > 0 else max(later))
+
+    def _go_to_event(self, frame: int) -> None:
+        """Shows an event's frame and plays the first speech recorded after it."""
+        self.seek(frame)
+        self._play_audio(self.timeline.clips_between(frame, frame + EVENT_SPEECH_FRAMES)[:1])
 
     # --- drawing ------------------------------------------------------------------------------------------------
 
     def _restyle(self) -> None:
-        self._map_shown = (-1, -1)
+        """Draws the frame on view again (the display or what the camera shows changed, or a page connected)."""
         self.request(self.drawn if self.live and self.drawn is not None else self.position)
+
+    def _recolour(self) -> None:
+        """Draws the frame and the map again in the palette and vision as they now are."""
+        self._map_shown = (-1, -1)
+        self._restyle()
 
     def _draw_loop(self) -> None:
         while not self._stop.is_set():
