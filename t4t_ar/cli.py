@@ -8,12 +8,15 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from t4t_ar.cli_export import add_export_parser, cmd_export
 from t4t_ar.cli_view import add_view_parser, cmd_view
 from t4t_ar.cli_run import add_run_parsers, cmd_demo, cmd_run
 from t4t_ar.sources import SOURCE_HELP
+
+if TYPE_CHECKING:
+    from t4t_ar.record import RecordingReader
 
 USER_ERROR = 2
 BACKEND_PAIR = ("torch", "onnxruntime")  # bench compares their times when both ran
@@ -246,6 +249,23 @@ def _parse_size(text: str, one_side: bool = False) -> tuple[int, int]:
 
 def _output_path(args: argparse.Namespace) -> Path:
     return recording_path(args.output, args.force)
+
+
+def read_recording(name: str, doing: str) -> RecordingReader:
+    """A t4t-ar recording opened for reading (the caller closes it): one line for a missing file or one without
+    camera frames, and a warning when it is damaged that says what is `doing` with the frames recovered."""
+    from t4t_ar.record import RecordingReader
+
+    path = Path(name)
+    if not path.is_file():
+        raise UserError(f"{path}: no such recording")
+    reader = RecordingReader(path)
+    if len(reader) == 0:
+        reader.close()
+        raise UserError(f"{path}: holds no t4t-ar camera frames (is it a recording of another program?)")
+    if reader.recovered:
+        print(f"t4t-ar: warning: {path} is damaged; {doing} the {len(reader)} frames recovered", file=sys.stderr)
+    return reader
 
 
 def recording_path(name: str, force: bool) -> Path:

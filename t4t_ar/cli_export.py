@@ -23,24 +23,15 @@ def add_export_parser(commands: argparse._SubParsersAction) -> None:
 def cmd_export(args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
-    from t4t_ar.cli import UserError
-    from t4t_ar.record import RecordingReader
+    from t4t_ar.cli import read_recording
     from t4t_ar.record.exports import export_ply, frame_rate, wearer_views, write_mp4, write_png_frames
     from t4t_ar.record.rerun_export import export_rrd
     from t4t_ar.render.overlay import OverlayRenderer
     from t4t_ar.render.palette import load_palette
 
     outputs = _outputs(args)
-    source = Path(args.recording)
-    if not source.is_file():
-        raise UserError(f"{source}: no such recording")
     renderer = OverlayRenderer(load_palette(args.palette))
-    with RecordingReader(source) as reader:
-        if len(reader) == 0:
-            raise UserError(f"{source}: holds no t4t-ar camera frames (is it a recording of another program?)")
-        if reader.recovered:
-            print(f"t4t-ar: warning: {source} is damaged; exporting the {len(reader)} frames recovered",
-                  file=sys.stderr)
+    with read_recording(args.recording, "exporting") as reader:
 
         def bar(what: str):
             return tqdm(total=len(reader), unit="frame", desc=what, file=sys.stderr, leave=False)

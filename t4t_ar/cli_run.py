@@ -164,17 +164,14 @@ class LiveView:
 
     def play_back(self, output: Path) -> None:
         """Replaces the live view by playback of the recording, served until Ctrl-C."""
-        from t4t_ar.cli_view import open_recording, serve
+        from t4t_ar.cli_view import serve_recording
         from t4t_ar.record import RecordingReader
 
         self.viewer.close()
         self.server.gui.reset()
         self.server.scene.reset()
         with RecordingReader(output) as reader:
-            viewer, loader = open_recording(self.server, reader, self.palette, self.palette_dir, [])
-            serve(self.server, f"{output.name}: {len(reader)} frames")
-            viewer.close()
-            loader.stop()
+            serve_recording(self.server, reader, self.palette, self.palette_dir, [])
 
     def close(self) -> None:
         """Stops the viewer (a run that recorded nothing)."""

@@ -45,32 +45,26 @@ def add_server_options(parser: argparse.ArgumentParser) -> None:
 
 
 def cmd_view(args: argparse.Namespace) -> None:
-    from t4t_ar.cli import UserError
-    from t4t_ar.record import RecordingReader
-
-    source = Path(args.recording)
-    if not source.is_file():
-        raise UserError(f"{source}: no such recording")
+    from t4t_ar.cli import read_recording
     from t4t_ar.render.palette import load_palette
 
     palette, palette_dir = load_palette(args.palette), palette_folder(args.palettes)
-    reader = RecordingReader(source)
-    try:
-        if len(reader) == 0:
-            raise UserError(f"{source}: holds no t4t-ar camera frames (is it a recording of another program?)")
-        notes = []
-        if reader.recovered:
-            notes.append(f"{source.name} is damaged: showing the {len(reader)} frames recovered")
-            print(f"t4t-ar: warning: {source} is damaged; showing the {len(reader)} frames recovered",
-                  file=sys.stderr)
+    with read_recording(args.recording, "showing") as reader:
+        notes = [f"{reader.path.name} is damaged: showing the {len(reader)} frames recovered"] if reader.recovered \
+            else []
         server = start_server(args.host, args.port)
-        viewer, loader = open_recording(server, reader, palette, palette_dir, notes, wearer=args.wearer,
-                                        display=args.display)
-        serve(server, f"{source.name}: {len(reader)} frames")
+        serve_recording(server, reader, palette, palette_dir, notes, wearer=args.wearer, display=args.display)
+
+
+def serve_recording(server: viser.ViserServer, reader: RecordingReader, palette: Palette, palette_dir: Path,
+                    notes: list[str], **view_options: object) -> None:
+    """Serves a recording in the viewer until Ctrl-C, then stops the viewer's threads."""
+    viewer, loader = open_recording(server, reader, palette, palette_dir, notes, **view_options)
+    try:
+        serve(server, f"{reader.path.name}: {len(reader)} frames")
+    finally:
         viewer.close()
         loader.stop()
-    finally:
-        reader.close()
 
 
 def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: Palette, palette_dir: Path,

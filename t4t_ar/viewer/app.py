@@ -431,13 +431,13 @@ class Viewer:
         """Sends the map and walk when they have grown (at most once a second unless restyled) and the events."""
         if not self.live:
             self._refresh_events()
-        version = self.timeline.map_version
-        if self._map_shown == (version, len(self.timeline.trajectory())):
+        shown = (self.timeline.map_version, self.timeline.pose_count)
+        if self._map_shown == shown:
             return
         if not force and self._map_shown[0] >= 0 and time.perf_counter() - self._map_sent_at < 1.0:
             return
         self._map_sent_at = time.perf_counter()
-        self._map_shown = (version, len(self.timeline.trajectory()))
+        self._map_shown = shown
         renderer = self.panel.renderer(self.display_model)
         cloud = map_sample(self.timeline.map_cloud())
         visible = not self.wearer.value

@@ -87,6 +87,11 @@ class Timeline:
         with self._lock:
             return self._poses.get(frame)
 
+    @property
+    def pose_count(self) -> int:
+        """How many frames have a known pose."""
+        return len(self._poses)
+
     def trajectory(self) -> np.ndarray:
         """The camera positions of the frames with known poses, in frame order (Nx3)."""
         with self._lock:
