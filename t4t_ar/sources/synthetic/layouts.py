@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 
 from t4t_ar.sources.synthetic import objects as ob
-from t4t_ar.sources.synthetic.random_room import random_room
+from t4t_ar.sources.synthetic.random_room import random_doorway, random_glass_door, random_room
 from t4t_ar.sources.synthetic.rooms import WALL_THICKNESS, Opening, outdoors, room
 from t4t_ar.sources.synthetic.scene import Light, Scene
 from t4t_ar.sources.synthetic.tabletop import glassware_on
@@ -167,3 +167,9 @@ BUILDERS: dict[str, Callable[[np.random.Generator], Scene]] = {
     "kitchen-glassware": kitchen_glassware,
     "random": random_room,
 }
+"""The named scenes; "all" in training and evaluation means these five."""
+VARIANTS: dict[str, Callable[[np.random.Generator], Scene]] = {
+    "random-glass-door": random_glass_door,
+    "random-doorway": random_doorway,
+}
+"""Generated scenes with a fixed goal, for safety trials: a glass door; an open doorway in a building without glass."""

@@ -1,187 +1,280 @@
-"""The `random` scene: a seeded room of random size and finish with a random mix of every kind of object."""
+"""The `random` scenes: seeded layouts made to teach a model glass rather than a handful of rooms.
+
+Each seed draws a layout (a room, a corridor, a lobby, or a suite of two spaces joined by an opening), finishes
+(random procedural materials for floor, walls, ceiling and furniture), light (day, night or back-lit) and what the
+walker's path leads to (`GOALS`): a closed glass door (framed, frameless or sliding, one or two leaves), a glass
+wall or shopfront with a door in it, an open doorway without glass, a plain wooden door, or a wall of windows.
+On the way it passes windows of many sizes, side rooms behind glass walls, glass railings, dark openings, and
+furniture with glassware near the path. `random-glass-door` always leads to a glass door; `random-doorway`
+leads through an open doorway in a building without any glass, for checking that nothing there is called glass.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
+from t4t_ar.sources.synthetic import glazing
 from t4t_ar.sources.synthetic import objects as ob
-from t4t_ar.sources.synthetic.rooms import WALL_THICKNESS, Opening, outdoors, room
-from t4t_ar.sources.synthetic.scene import Light, Part, Scene
-from t4t_ar.sources.synthetic.tabletop import glassware_on
+from t4t_ar.sources.synthetic.finishes import Lighting, finishes, lamps, random_lighting
+from t4t_ar.sources.synthetic.floorplan import Floorplan, wall_length, wall_point
+from t4t_ar.sources.synthetic.furnishing import Finishes, furnish
+from t4t_ar.sources.synthetic.rooms import WALL_THICKNESS, Opening, outdoors, room, wall
+from t4t_ar.sources.synthetic.scene import Part, Scene
 
-FLOORS = ("tile floor", "dark tile floor", "wood floor", "carpet")
-WALLS = ("painted wall", "blue wall", "warm wall")
-CLEARANCE = 0.55
-"""Free space kept on each side of the walking path, metres."""
-
-
-class _Floorplan:
-    """Free floor and wall space: circles already taken, and the walker's path that must stay clear."""
-
-    def __init__(self, width: float, depth: float, path: np.ndarray) -> None:
-        self.width, self.depth, self.path = width, depth, path
-        self.taken: list[tuple[float, float, float]] = []
-        self.wall_spans: dict[str, list[tuple[float, float]]] = {s: [] for s in ("south", "north", "west", "east")}
-
-    def _path_distance(self, x: float, y: float) -> float:
-        a, b = self.path[:-1], self.path[1:]
-        ab = b - a
-        s = np.clip(((np.array([x, y]) - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-9), 0, 1)
-        return float(np.min(np.linalg.norm(a + ab * s[:, None] - (x, y), axis=1)))
-
-    def free(self, x: float, y: float, radius: float) -> bool:
-        """Whether a circle of `radius` at (x, y) is inside the room, off the path and clear of other things."""
-        inside = radius < x < self.width - radius and radius < y < self.depth - radius
-        clear = all(np.hypot(x - tx, y - ty) > radius + tr for tx, ty, tr in self.taken)
-        return inside and clear and self._path_distance(x, y) > radius + CLEARANCE
-
-    def take(self, x: float, y: float, radius: float) -> None:
-        """Marks a circle as used."""
-        self.taken.append((x, y, radius))
-
-    def wall_free(self, side: str, a: float, b: float) -> bool:
-        """Whether the stretch [a, b] along a wall is unused."""
-        return all(b < s0 or a > s1 for s0, s1 in self.wall_spans[side])
-
-    def find(self, rng: np.random.Generator, radius: float, tries: int = 40) -> tuple[float, float] | None:
-        """A random free floor position for a circle of `radius`, or None."""
-        for _ in range(tries):
-            x, y = rng.uniform(0, self.width), rng.uniform(0, self.depth)
-            if self.free(x, y, radius):
-                self.take(x, y, radius)
-                return x, y
-        return None
+LAYOUTS = ("room", "corridor", "lobby", "suite")
+GOALS = ("glass door", "glass wall", "shopfront", "doorway", "plain door", "windows")
+GOAL_WEIGHTS = (0.3, 0.18, 0.12, 0.2, 0.1, 0.1)
+CATALOGUE_FLOORS = ("tile floor", "dark tile floor", "wood floor", "carpet")
+CATALOGUE_WALLS = ("painted wall", "blue wall", "warm wall")
+COVERS = ("fabric", "red fabric", "leather")
 
 
-def _wall_point(plan: _Floorplan, side: str, offset: float, inset: float) -> tuple[float, float, float]:
-    """Floor point `inset` metres off a wall at `offset` along it, and the yaw that faces into the room."""
-    t = WALL_THICKNESS / 2 + inset
-    return {
-        "south": (offset, t, 0.0), "north": (offset, plan.depth - t, np.pi),
-        "west": (t, offset, -np.pi / 2), "east": (plan.width - t, offset, np.pi / 2),
-    }[side]
+@dataclass
+class _Room:
+    """The main space being built: its size, plan, wall openings and parts."""
+
+    width: float
+    depth: float
+    height: float
+    plan: Floorplan
+    openings: dict[str, list[Opening]]
+    parts: list[Part]
+    windows: bool = False
 
 
-def _wall_length(plan: _Floorplan, side: str) -> float:
-    return plan.width if side in ("south", "north") else plan.depth
+def _size(rng: np.random.Generator, layout: str) -> tuple[float, float, float]:
+    width, depth = {"room": ((4.0, 8.0), (6.0, 10.0)), "corridor": ((1.8, 3.2), (9.0, 14.0)),
+                    "lobby": ((8.0, 13.0), (8.0, 12.0)), "suite": ((4.5, 9.0), (9.0, 13.0))}[layout]
+    height = rng.uniform(2.5, 2.9) if layout == "corridor" else rng.uniform(2.6, 3.6)
+    return float(rng.uniform(*width)), float(rng.uniform(*depth)), float(height)
 
 
-def _against_wall(rng: np.random.Generator, plan: _Floorplan, width: float, depth: float, tries: int = 30
-                  ) -> tuple[float, float, float] | None:
-    """A free spot for something `width` wide and `depth` deep standing against a random wall."""
-    for _ in range(tries):
-        side = str(rng.choice(list(plan.wall_spans)))
-        offset = rng.uniform(width / 2 + 0.2, _wall_length(plan, side) - width / 2 - 0.2)
-        x, y, yaw = _wall_point(plan, side, offset, depth / 2)
-        radius = max(width, depth) / 2
-        if plan.wall_free(side, offset - width / 2, offset + width / 2) and plan.free(x, y, radius * 0.8):
-            plan.wall_spans[side].append((offset - width / 2, offset + width / 2))
-            plan.take(x, y, radius * 0.8)
-            return x, y, yaw
-    return None
+def _path(rng: np.random.Generator, width: float, depth: float, goal: str, goal_x: float,
+          through: tuple[float, float] | None) -> np.ndarray:
+    """The walker's path from near the south wall to its goal, through a cross-wall gap when there is one."""
+    margin = min(0.7, width / 2 - 0.3)
+    start = (float(rng.uniform(margin, width - margin)), 0.6)
+    points = [start]
+    if through is not None:
+        points += [(through[0], through[1] - 1.0), (through[0], through[1] + 1.0)]
+    if goal == "doorway":
+        points += [(goal_x, depth - 1.4), (goal_x, depth + float(rng.uniform(1.2, 2.2)))]
+    else:
+        stop = float(rng.uniform(0.8, 1.3))
+        angle = float(rng.uniform(-0.55, 0.55))
+        # The last leg heads straight at the door's middle, at an angle to the wall.
+        end = np.array([goal_x - np.sin(angle) * stop, depth - np.cos(angle) * stop])
+        before = end - np.array([np.sin(angle), np.cos(angle)]) * rng.uniform(1.5, 3.0)
+        before[0] = np.clip(before[0], margin, width - margin)
+        before[1] = max(before[1], points[-1][1] + 0.5)
+        end[0] = np.clip(end[0], margin, width - margin)
+        points += [tuple(before), tuple(end)]
+    return np.array(points, dtype=float)
 
 
-def _table_with_glass(rng: np.random.Generator, plan: _Floorplan) -> list[Part]:
-    size = (rng.uniform(1.0, 1.8), rng.uniform(0.7, 1.0), rng.uniform(0.72, 0.78))
-    spot = plan.find(rng, np.hypot(size[0], size[1]) / 2 + 0.45)
-    if spot is None:
-        return []
-    x, y = spot
-    found = ob.table((x, y), 0.0, size, str(rng.choice(["oak", "walnut", "white laminate"])))
-    found += glassware_on(rng, (x, y), (size[0] - 0.1, size[1] - 0.3), size[2], int(rng.integers(2, 6)))
-    for sx in (-1, 1):
-        if rng.random() < 0.7:
-            found += ob.chair((x + sx * size[0] / 4, y + size[1] / 2 + 0.25), np.pi)
-    return found
+def _goal_wall(rng: np.random.Generator, goal: str, main: _Room, goal_x: float, glass: bool
+               ) -> tuple[list[Part], list[Opening]]:
+    """What stands across the far end of the main space, and the openings it needs in the wall there."""
+    depth, height, width = main.depth, main.height, main.width
+    door_width = float(rng.uniform(0.9, 1.1)) if rng.random() < 0.6 else float(rng.uniform(1.5, 2.0))
+    door_height = float(min(height - 0.2, rng.uniform(2.05, 2.4)))
+    door = Opening(goal_x, door_width + 0.12, 0.0, door_height + 0.06)
+    if goal == "glass door":
+        style = str(rng.choice(glazing.DOOR_STYLES))
+        return (glazing.styled_glass_door((goal_x, depth), rng, 0.0, door_width, door_height,
+                                          1 if door_width < 1.3 else 2, style, str(rng.choice(glazing.MANIFESTATIONS))),
+                [door])
+    if goal in ("glass wall", "shopfront"):
+        shop = goal == "shopfront"
+        wall = glazing.glazed_wall((0.0, depth), (width, depth), height if shop or rng.random() < 0.5 else door_height + 0.3,
+                                   rng, gaps=[(goal_x - door_width / 2, door_width)],
+                                   mullions=bool(rng.random() < 0.6), marks=str(rng.choice(glazing.MANIFESTATIONS)),
+                                   panel=float(rng.uniform(0.9, 2.2)),
+                                   bottom=float(rng.uniform(0.2, 0.6)) if shop and rng.random() < 0.6 else 0.0)
+        style = str(rng.choice(("sliding", "frameless"))) if shop else str(rng.choice(glazing.DOOR_STYLES))
+        door_parts = glazing.styled_glass_door((goal_x, depth), rng, 0.0, door_width, door_height,
+                                               1 if door_width < 1.3 else 2, style,
+                                               str(rng.choice(glazing.MANIFESTATIONS)))
+        return wall + door_parts, [Opening(width / 2, width, 0.0, height)]
+    if goal == "plain door":
+        return ob.wooden_door((goal_x, depth), 0.0, door_width if door_width < 1.3 else 0.9, min(door_height, 2.1)), [door]
+    if goal == "doorway":
+        return [], [door]
+    return [], []
 
 
-def _windows(rng: np.random.Generator, plan: _Floorplan, height: float) -> tuple[dict[str, list[Opening]], list[Part]]:
-    openings: dict[str, list[Opening]] = {}
-    frames: list[Part] = []
-    for side in ("north", "east", "west"):
-        if rng.random() < 0.4 and side != "north":
+def _windows(rng: np.random.Generator, main: _Room, sides: tuple[str, ...], chance: float) -> None:
+    """Windows of random sizes and sills in the given walls."""
+    for side in sides:
+        if rng.random() > chance:
             continue
-        length = _wall_length(plan, side)
-        for offset in rng.uniform(1.2, length - 1.2, int(rng.integers(1, 3))):
-            width, top = rng.uniform(1.0, 1.8), min(height - 0.3, rng.uniform(2.0, 2.4))
-            if not plan.wall_free(side, offset - width / 2 - 0.1, offset + width / 2 + 0.1):
+        length = wall_length(main.plan, side)
+        for offset in rng.uniform(1.0, max(1.1, length - 1.0), int(rng.integers(1, 4))):
+            width = float(rng.uniform(0.6, min(2.8, length - 0.6)))
+            bottom = float(rng.uniform(0.3, 1.1))
+            top = float(min(main.height - 0.15, bottom + rng.uniform(0.8, 1.9)))
+            if not main.plan.wall_free(side, offset - width / 2 - 0.1, offset + width / 2 + 0.1):
                 continue
-            bottom = rng.uniform(0.8, 1.1)
-            plan.wall_spans[side].append((offset - width / 2, offset + width / 2))
-            openings.setdefault(side, []).append(Opening(float(offset), width, bottom, top))
-            x, y, yaw = _wall_point(plan, side, float(offset), -WALL_THICKNESS / 2)
-            frames += ob.window((x, y, (bottom + top) / 2), yaw + np.pi, width, top - bottom, int(rng.integers(0, 3)))
-    return openings, frames
+            main.plan.wall_spans[side].append((offset - width / 2, offset + width / 2))
+            main.openings.setdefault(side, []).append(Opening(float(offset), width, bottom, top))
+            x, y, yaw = wall_point(main.plan, side, float(offset), -WALL_THICKNESS / 2)
+            main.parts += ob.window((x, y, (bottom + top) / 2), yaw + np.pi, width, top - bottom,
+                                    int(rng.integers(0, 4)))
+            main.windows = True
 
 
-def _glass_partition(rng: np.random.Generator, plan: _Floorplan, height: float) -> list[Part]:
-    """A glass wall across the far end of the room with a glass door in it, clear of the path's end."""
-    y = plan.path[-1, 1] + rng.uniform(0.9, 1.3)
-    if y > plan.depth - 1.2:
-        return []
-    door_x = float(np.clip(plan.path[-1, 0] + rng.uniform(-0.3, 0.3), 1.2, plan.width - 1.2))
-    for x in np.arange(0.2, plan.width, 0.4):
-        plan.take(float(x), y, 0.25)
-    return (ob.glass_wall((0.0, y), (plan.width, y), height, gaps=[(door_x - 0.5, 1.0)])
-            + ob.glass_door((door_x, y), 0.0, 1.0, 2.2))
+def _side_space(rng: np.random.Generator, main: _Room, side: str, kind: str, floor: str, walls: str,
+                finish: Finishes) -> None:
+    """A space beside the main one, seen through a glass wall, a railing gap or a dark opening."""
+    length = wall_length(main.plan, side)
+    span = float(rng.uniform(2.0, max(2.1, min(6.0, length - 1.5)))) if kind != "dark" else float(rng.uniform(0.9, 1.4))
+    centre = float(rng.uniform(span / 2 + 0.4, max(span / 2 + 0.5, length - span / 2 - 0.4)))
+    if not main.plan.wall_free(side, centre - span / 2 - 0.2, centre + span / 2 + 0.2):
+        return
+    main.plan.wall_spans[side].append((centre - span / 2 - 0.2, centre + span / 2 + 0.2))
+    reach = float(rng.uniform(1.5, 3.5)) if kind != "dark" else 1.2
+    x = 0.0 if side == "west" else main.width
+    outward = -1.0 if side == "west" else 1.0
+    y0, y1 = centre - span / 2, centre + span / 2
+    top = main.height if kind != "dark" else float(rng.uniform(2.0, 2.3))
+    main.openings.setdefault(side, []).append(Opening(centre, span, 0.0, top))
+    x0, x1 = sorted((x, x + outward * reach))
+    omit = ("east",) if side == "west" else ("west",)
+    material_floor, material_walls = ("dark", "dark") if kind == "dark" else (floor, walls)
+    main.parts += room(x0, y0, x1, y1, main.height, material_floor, material_walls, omit=omit)
+    if kind == "glass wall":
+        main.parts += glazing.glazed_wall((x, y0), (x, y1), main.height, rng, mullions=bool(rng.random() < 0.6),
+                                          marks=str(rng.choice(glazing.MANIFESTATIONS)), panel=float(rng.uniform(1.0, 2.0)))
+        side_plan = Floorplan(x1 - x0, span, np.array([[-5.0, -5.0], [-5.0, -4.0]]))
+        side_plan.blocked.add("east" if side == "west" else "west")
+        main.parts += furnish(rng, side_plan, main.height, finish, True, (x0, y0), amount=0.4)
 
 
-def _furnish(rng: np.random.Generator, plan: _Floorplan, height: float) -> list[Part]:
-    """A random selection of everything the other scenes hold."""
-    found: list[Part] = []
-    wall_items: list[tuple[float, float, Callable[[float, float, float], list[Part]]]] = [
-        (1.1, 0.36, lambda x, y, a: ob.bookcase((x, y), a, 1.0, rng.uniform(1.6, 2.2))),
-        (0.8, 0.72, lambda x, y, a: ob.freezer((x, y), rng, a)),
-        (1.0, 0.45, lambda x, y, a: ob.fish_tank((x, y), rng, a)),
-        (0.9, 0.1, lambda x, y, a: ob.wooden_door((x, y), a)),
-        (1.6, 0.05, lambda x, y, a: ob.board((x, y, 1.45), a, 1.5, 1.0, str(rng.choice(["whiteboard", "corkboard"])))),
-        (1.0, 0.05, lambda x, y, a: ob.glass_shelf((x, y), a, 1.0, (1.2, 1.55))
-         + glassware_on(rng, (x, y), (0.3, 0.05), 1.206, 1, [0])),
-        (2.0, 0.9, lambda x, y, a: ob.sofa((x, y), a, 2.0, str(rng.choice(["fabric", "red fabric", "leather"])))),
-    ]
-    for index in rng.permutation(len(wall_items)):
-        width, depth, build = wall_items[index]
-        if rng.random() < 0.8 and (spot := _against_wall(rng, plan, width, depth)) is not None:
-            found += build(*spot)
-    for _ in range(int(rng.integers(1, 3))):
-        found += _table_with_glass(rng, plan)
-    floor_items: list[tuple[float, Callable[[float, float], list[Part]]]] = [
-        (0.35, lambda x, y: ob.plant((x, y), rng)),
-        (0.4, lambda x, y: ob.cartons((x, y), rng, rng.uniform(0, np.pi))),
-        (0.2, lambda x, y: ob.waste_bin((x, y))),
-        (0.35, lambda x, y: ob.chair((x, y), rng.uniform(-np.pi, np.pi))),
-        (0.3, lambda x, y: ob.column((x, y), height, 0.4, round_=bool(rng.random() < 0.5))),
-    ]
-    for _ in range(int(rng.integers(4, 8))):
-        radius, build = floor_items[int(rng.integers(len(floor_items)))]
-        if (spot := plan.find(rng, radius)) is not None:
-            found += build(*spot)
-    for y in rng.uniform(1.0, plan.depth - 1.0, int(rng.integers(0, 3))):
-        found += ob.beam((0.0, y), (plan.width, y), height)
-    return found
+def _railing(rng: np.random.Generator, main: _Room) -> None:
+    """A glass balustrade across part of a lobby, parallel to the path, clear of it."""
+    length = float(rng.uniform(1.5, 4.0))
+    for _ in range(20):
+        x, y = float(rng.uniform(0.5, main.width - 0.5)), float(rng.uniform(0.5, main.depth - length - 0.5))
+        stations = np.linspace(y, y + length, 8)
+        if all(main.plan.free(x, float(s), 0.1) for s in stations):
+            for s in stations:
+                main.plan.take(x, float(s), 0.15)
+            main.parts += glazing.railing((x, y), (x, y + length), rng)
+            return
+
+
+def _back_room(rng: np.random.Generator, main: _Room, goal_openings: list[Opening], path: np.ndarray,
+               floor: str, walls: str, finish: Finishes, glass: bool, dark: bool) -> tuple[list[Part], tuple[float, float, float]]:
+    """The room beyond the goal wall (wider than the main space, so their walls meet); returns its lamp position."""
+    depth = float(rng.uniform(3.5, 6.0))
+    x0, x1 = -float(rng.uniform(0.0, 2.0)), main.width + float(rng.uniform(0.0, 2.0))
+    y0 = main.depth
+    south = [Opening(o.offset - x0, o.width, o.bottom, o.top) for o in goal_openings]
+    north = []
+    if glass and rng.random() < 0.4:
+        north = [Opening(float(rng.uniform(1.0, x1 - x0 - 1.0)), float(rng.uniform(0.8, 2.0)), 0.9, 2.2)]
+    material_floor, material_walls = ("dark", "dark") if dark else (floor, walls)
+    found = room(x0, y0, x1, y0 + depth, main.height, material_floor, material_walls, openings={"south": south,
+                                                                                              "north": north})
+    for opening in north:
+        found += ob.window((x0 + opening.offset, y0 + depth, (opening.bottom + opening.top) / 2), 0.0, opening.width,
+                           opening.top - opening.bottom, 1)
+    if not dark:
+        plan = Floorplan(x1 - x0, depth, path - (x0, y0))
+        plan.blocked.add("south")
+        found += furnish(rng, plan, main.height, finish, glass, (x0, y0), amount=0.6)
+    return found, ((x0 + x1) / 2, y0 + depth / 2, main.height - 0.3)
+
+
+def _cross_wall(rng: np.random.Generator, main: _Room, glass: bool) -> tuple[float, float]:
+    """A wall across a suite with an opening, or a gap in a glass partition, for the path to pass through."""
+    y = float(main.depth * rng.uniform(0.35, 0.5))
+    gap_x = float(rng.uniform(1.0, main.width - 1.0))
+    gap = float(rng.uniform(0.9, 1.6))
+    if glass and rng.random() < 0.5:
+        main.parts += glazing.glazed_wall((0.0, y), (main.width, y), main.height, rng, gaps=[(gap_x - gap / 2, gap)],
+                                          mullions=bool(rng.random() < 0.5), marks=str(rng.choice(glazing.MANIFESTATIONS)))
+    else:
+        main.parts += wall((0.0, y), (main.width, y), main.height, str(rng.choice(CATALOGUE_WALLS)),
+                           [Opening(gap_x, gap, 0.0, float(rng.uniform(2.05, 2.4)))])
+    for x in np.arange(0.2, main.width, 0.4):
+        if abs(x - gap_x) > gap / 2 + 0.2:
+            main.plan.take(float(x), y, 0.2)
+    return gap_x, y
+
+
+def random_scene(rng: np.random.Generator, goal: str | None = None, glass: bool = True, name: str = "random") -> Scene:
+    """A generated building: layout, finishes, light, what the path leads to, and everything along the way."""
+    layout = str(rng.choice(LAYOUTS, p=(0.35, 0.25, 0.2, 0.2)))
+    goal = goal or str(rng.choice(GOALS, p=GOAL_WEIGHTS))
+    width, depth, height = _size(rng, layout)
+    lighting: Lighting = random_lighting(rng, None if glass else str(rng.choice(("day", "night"))))
+    scene = Scene(name, pitch_deg=float(rng.uniform(4, 15)), ambient=lighting.ambient, daylight=lighting.daylight)
+    own = finishes(rng, scene, name)
+    floor = own["floor"][0] if rng.random() < 0.75 else str(rng.choice(CATALOGUE_FLOORS))
+    walls = own["wall"][0] if rng.random() < 0.75 else str(rng.choice(CATALOGUE_WALLS))
+    finish = Finishes(tuple(own["furniture"]) + ("oak", "walnut"),
+                      str(rng.choice(own["furniture"] + list(COVERS))))
+    goal_x = float(width / 2 + rng.uniform(-0.15, 0.15) if layout == "corridor" else rng.uniform(1.0, width - 1.0))
+    main = _Room(width, depth, height, Floorplan(width, depth, np.zeros((2, 2))), {}, [])
+    through = None
+    if layout == "suite":
+        main.plan = Floorplan(width, depth, np.array([[0.0, 0.0], [0.0, 0.1]]))
+        through = _cross_wall(rng, main, glass)
+    path = _path(rng, width, depth, goal, goal_x, through)
+    main.plan.path = path
+    main.plan.blocked.add("north")
+    for x in np.arange(0.2, width, 0.4):
+        main.plan.take(float(x), depth, 0.35)
+    goal_parts, goal_openings = _goal_wall(rng, goal, main, goal_x, glass)
+    main.parts += goal_parts
+    if glass:
+        _windows(rng, main, ("west", "east"), 0.5 if layout != "corridor" else 0.25)
+        if goal == "windows":
+            main.plan.blocked.discard("north")
+            _windows(rng, main, ("north",), 1.0)
+    for side in ("west", "east"):
+        kind = str(rng.choice(("none", "glass wall", "dark"), p=(0.55, 0.3, 0.15) if glass else (0.75, 0.0, 0.25)))
+        if kind != "none":
+            _side_space(rng, main, side, kind, floor, walls, finish)
+    if glass and layout == "lobby" and rng.random() < 0.6:
+        _railing(rng, main)
+    omit = () if goal == "windows" else ("north",)
+    scene.add(room(0.0, 0.0, width, depth, height, floor, walls, own["ceiling"][0], openings=main.openings, omit=omit))
+    scene.add(main.parts)
+    ahead = path[-1] if goal != "doorway" else path[-2]
+    lamp_spots = [(float(x), float(y), height - 0.3) for x, y in (path[0] * 0.4 + ahead * 0.6, ahead)]
+    if omit:
+        back, back_lamp = _back_room(rng, main, goal_openings, path, floor, walls, finish, glass,
+                                     dark=goal == "doorway" and rng.random() < 0.3)
+        scene.add(back)
+        lamp_spots.append(back_lamp)
+    if main.windows or goal == "windows" or glass:
+        scene.backdrop.extend(outdoors(rng, (width / 2, depth / 2)))
+    scene.add(furnish(rng, main.plan, height, finish, glass))
+    for x, y, _ in lamp_spots:
+        scene.add(ob.ceiling_light((x, y), height, tuple(rng.uniform((0.3, 0.3), (1.2, 1.2)))))
+    scene.lights = lamps(rng, lighting, lamp_spots)
+    if lighting.kind == "back-lit" and omit:
+        back_light = scene.lights[-1]
+        scene.lights[-1] = type(back_light)(lamp_spots[-1], back_light.colour, back_light.strength * 2.5)
+    scene.path = path
+    scene.goal, scene.goal_at = goal, (goal_x, depth)
+    return scene
 
 
 def random_room(rng: np.random.Generator) -> Scene:
-    """A room of random size and materials with a random mix of furniture, fittings and glass."""
-    width, depth, height = rng.uniform(5.5, 9.0), rng.uniform(7.0, 10.0), rng.uniform(2.6, 3.3)
-    start = (rng.uniform(1.5, width - 1.5), 0.7)
-    end = (rng.uniform(1.5, width - 1.5), depth - rng.uniform(2.6, 3.4))
-    path = np.array([start, ((start[0] + end[0]) / 2 + rng.uniform(-0.5, 0.5), (start[1] + end[1]) / 2), end])
-    plan = _Floorplan(width, depth, path)
-    scene = Scene("random", pitch_deg=float(rng.uniform(5, 14)), ambient=tuple(rng.uniform(0.29, 0.35, 3)))
-    openings, frames = _windows(rng, plan, height)
-    scene.add(room(0.0, 0.0, width, depth, height, str(rng.choice(FLOORS)), str(rng.choice(WALLS)), openings=openings))
-    scene.add(frames)
-    if openings:
-        scene.backdrop.extend(outdoors(rng, (width / 2, depth / 2)))
-    if rng.random() < 0.6:
-        scene.add(_glass_partition(rng, plan, height))
-    scene.add(_furnish(rng, plan, height))
-    for x, y in ((width * 0.3, depth * 0.3), (width * 0.7, depth * 0.7), (width * 0.5, depth * 0.5)):
-        scene.add(ob.ceiling_light((x, y), height, (0.6, 0.6)))
-    scene.lights = [Light((width * 0.5, depth * 0.45, height - 0.3), strength=1.1),
-                    Light((width * 0.3, depth * 0.8, height - 0.3), strength=0.6)]
-    scene.path = path
-    return scene
+    """The `random` scene: any layout leading to any goal."""
+    return random_scene(rng)
+
+
+def random_glass_door(rng: np.random.Generator) -> Scene:
+    """A generated building whose path ends before a closed glass door."""
+    return random_scene(rng, goal="glass door", name="random-glass-door")
+
+
+def random_doorway(rng: np.random.Generator) -> Scene:
+    """A generated building without any glass whose path goes through an open doorway."""
+    return random_scene(rng, goal="doorway", glass=False, name="random-doorway")

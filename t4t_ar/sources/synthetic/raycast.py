@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import open3d as o3d
 
-from t4t_ar.sources.synthetic.materials import CATALOGUE, texture_for
+from t4t_ar.sources.synthetic.materials import CATALOGUE, Material, texture_for
 from t4t_ar.sources.synthetic.primitives import Mesh
 from t4t_ar.sources.synthetic.scene import Part, Scene, general_id
 from t4t_ar.sources.synthetic.textures import texel_table
@@ -67,7 +67,7 @@ class CompiledScene:
 
     def __init__(self, scene: Scene, rng: np.random.Generator) -> None:
         every = scene.parts + scene.backdrop
-        self._material_tables(every, rng)
+        self._material_tables(every, rng, scene.materials)
         self._part_tables(every, rng)
         indoor = len(scene.parts)
         opaque = [i for i in range(indoor) if not self.part_glass[i]]
@@ -82,9 +82,9 @@ class CompiledScene:
         self.part_outside = np.arange(self.miss + 1) >= indoor
         self.part_outside[-1] = False
 
-    def _material_tables(self, every: list[Part], rng: np.random.Generator) -> None:
+    def _material_tables(self, every: list[Part], rng: np.random.Generator, own: dict[str, Material]) -> None:
         names = list(dict.fromkeys(p.material for p in every))
-        materials = [CATALOGUE[n] for n in names]
+        materials = [own.get(n) or CATALOGUE[n] for n in names]
         self._material_index = {n: i for i, n in enumerate(names)}
         self.texels = texel_table([texture_for(m, rng) for m in materials])
         self.material_specular = np.array([m.specular for m in materials], np.float32)

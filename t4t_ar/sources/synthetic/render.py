@@ -117,6 +117,7 @@ class Renderer:
                        for l in scene.lights]
         ambient = np.array(scene.ambient, np.float32)[:, None]
         self.ambient_up, self.ambient_down = ambient * 1.15, ambient * 0.7
+        self.daylight = np.float32(scene.daylight)
 
     def render(self, world_from_camera: np.ndarray) -> Render:
         """The view from a camera pose (4x4 world_from_camera, OpenCV camera axes)."""
@@ -250,7 +251,7 @@ class Renderer:
     def _finish(self, colour: np.ndarray, view: np.ndarray, hits: Hits) -> np.ndarray:
         sky = np.flatnonzero(self.compiled.material_sky[self.compiled.part_material[hits.part]])
         if sky.size:
-            _put(colour, sky, _sky(_cols(view, sky)))
+            _put(colour, sky, _sky(_cols(view, sky)) * self.daylight)
         return colour
 
     def _lighting(self, points: np.ndarray, view: np.ndarray, hits: Hits, shadows: bool, lights: int = 2) -> np.ndarray:
@@ -292,7 +293,7 @@ class Renderer:
             if level is None:
                 value = np.full((3, index.size), 1.1, np.float32)
             else:
-                daylight = np.maximum(_dot(_cols(normal, index), level), 0.0) * 0.6 + 0.55
+                daylight = (np.maximum(_dot(_cols(normal, index), level), 0.0) * 0.6 + 0.55) * self.daylight
                 value = np.broadcast_to(daylight, (3, index.size))
             _put(diffuse, index, value)
             specular[0, index] = 0.0

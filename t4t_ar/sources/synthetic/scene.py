@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from t4t_ar.classes import STANFORD2D3D_CLASSES, TRANS10K_CLASSES
+from t4t_ar.sources.synthetic.materials import Material
 from t4t_ar.sources.synthetic.primitives import Mesh
 
 
@@ -67,6 +68,14 @@ class Scene:
     pitch_deg: float = 8.0
     """How far the walker looks down, degrees."""
     ambient: tuple[float, float, float] = (0.32, 0.32, 0.34)
+    daylight: float = 1.0
+    """Brightness of the sky and the sunlit outdoors (1 = day, near 0 = night)."""
+    goal: str = ""
+    """What the path leads to in a generated scene ("glass door", "doorway", ...); empty in the named scenes."""
+    goal_at: tuple[float, float] | None = None
+    """The floor point (x, y) of the goal's centre: the door's or the doorway's middle."""
+    materials: dict[str, Material] = field(default_factory=dict)
+    """Materials of this scene alone (randomised finishes), looked up before the shared catalogue."""
 
     def add(self, new_parts: list[Part]) -> None:
         """Adds parts to the scene."""

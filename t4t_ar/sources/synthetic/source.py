@@ -13,7 +13,7 @@ import numpy as np
 
 from t4t_ar.frames import CameraIntrinsics, Pose, RGBDFrame
 from t4t_ar.sources.base import FrameSource, SourceError
-from t4t_ar.sources.synthetic.layouts import BUILDERS
+from t4t_ar.sources.synthetic.layouts import BUILDERS, VARIANTS
 from t4t_ar.sources.synthetic.raycast import CompiledScene
 from t4t_ar.sources.synthetic.render import Render, Renderer
 from t4t_ar.sources.synthetic.sensor import GLASS_DEPTH_MODES, ideal_depth, measured_depth, measured_rgb
@@ -21,6 +21,9 @@ from t4t_ar.sources.synthetic.trajectory import walk
 
 SCENES: tuple[str, ...] = tuple(BUILDERS)
 """The names of the synthetic scenes."""
+SCENE_VARIANTS: tuple[str, ...] = tuple(VARIANTS)
+"""Generated scenes with a fixed goal (`random-glass-door`, `random-doorway`), accepted wherever a scene is."""
+_ALL_BUILDERS = {**BUILDERS, **VARIANTS}
 WORKERS = 2
 """Frames rendered at once while iterating: numpy shading runs on one core, so two frames keep both busy."""
 
@@ -51,8 +54,8 @@ class SyntheticSource(FrameSource):
     def __init__(self, scene: str = "corridor-glass-door", frames: int = 90, seed: int = 0,
                  glass_depth: str = "through", width: int = 640, height: int = 480, fps: float = 30.0,
                  sensor: bool = True) -> None:
-        if scene not in BUILDERS:
-            raise SourceError(f"unknown synthetic scene {scene!r}; choose one of {', '.join(SCENES)}")
+        if scene not in _ALL_BUILDERS:
+            raise SourceError(f"unknown synthetic scene {scene!r}; choose one of {', '.join(SCENES + SCENE_VARIANTS)}")
         if glass_depth not in GLASS_DEPTH_MODES:
             raise SourceError(f"unknown glass depth mode {glass_depth!r}; choose one of {', '.join(GLASS_DEPTH_MODES)}")
         if not isinstance(frames, int) or frames < 1:
@@ -69,7 +72,7 @@ class SyntheticSource(FrameSource):
         self.glass_depth, self.fps, self.sensor = glass_depth, rate, sensor
         self.intrinsics = CameraIntrinsics.realsense_d435(width, height)
         layout_rng = _generator(self.seed, zlib.crc32(scene.encode()))
-        self.scene = BUILDERS[scene](layout_rng)
+        self.scene = _ALL_BUILDERS[scene](layout_rng)
         self.renderer = Renderer(self.scene, CompiledScene(self.scene, layout_rng), self.intrinsics)
         gait_phase = float(layout_rng.uniform(0, 2 * np.pi))
         self.poses = walk(self.scene.path, frames, self.fps, self.scene.pitch_deg, phase=gait_phase)

@@ -19,16 +19,28 @@ GLASSWARE: tuple[Callable[[tuple[float, float, float], np.random.Generator], lis
     lambda p, r: ob.glass_box(p, r),
     lambda p, r: ob.eyeglasses(p, r.uniform(-0.6, 0.6)),
 )
+"""Cup, mug, bowl, bottle, jar, box, eyeglasses, in the sizes of a kitchen."""
+VARIED_GLASSWARE: tuple[Callable[[tuple[float, float, float], np.random.Generator], list[Part]], ...] = (
+    lambda p, r: ob.cup(p, r.uniform(0.028, 0.06), r.uniform(0.07, 0.18)),
+    lambda p, r: ob.mug(p, r.uniform(0.035, 0.06), r.uniform(0.08, 0.14)),
+    lambda p, r: ob.bowl(p, r.uniform(0.06, 0.17), r.uniform(0.05, 0.11)),
+    lambda p, r: ob.bottle(p, r.uniform(0.025, 0.05), r.uniform(0.18, 0.38),
+                           str(r.choice(["green glass", "amber glass", "clear glass"]))),
+    lambda p, r: ob.jar(p, r, r.uniform(0.04, 0.11), r.uniform(0.1, 0.3)),
+    lambda p, r: ob.glass_box(p, r, tuple(r.uniform((0.15, 0.1, 0.08), (0.45, 0.3, 0.25)))),
+    lambda p, r: ob.eyeglasses(p, r.uniform(-np.pi, np.pi)),
+)
+"""The same kinds over a wider range of sizes, for generated rooms."""
 
 
 def glassware_on(rng: np.random.Generator, centre: tuple[float, float], size: tuple[float, float], top: float,
-                 count: int, kinds: list[int] | None = None) -> list[Part]:
+                 count: int, kinds: list[int] | None = None, ware=GLASSWARE) -> list[Part]:
     """Glass things spread over a rectangular surface (centre, size in x and y) at height `top`."""
-    kinds = kinds if kinds is not None else list(rng.integers(0, len(GLASSWARE), count))
+    kinds = kinds if kinds is not None else list(rng.integers(0, len(ware), count))
     columns = max(1, len(kinds))
     xs = np.linspace(centre[0] - size[0] / 2 + 0.12, centre[0] + size[0] / 2 - 0.12, columns)
     found: list[Part] = []
     for x, kind in zip(xs, kinds):
         y = centre[1] + rng.uniform(-0.25, 0.25) * size[1]
-        found += GLASSWARE[kind]((float(x + rng.uniform(-0.03, 0.03)), float(y), top), rng)
+        found += ware[kind]((float(x + rng.uniform(-0.03, 0.03)), float(y), top), rng)
     return found
