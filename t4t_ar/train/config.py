@@ -19,6 +19,9 @@ from t4t_ar.train.datasets import DATASET_KINDS, STANFORD_FOLDS, TRANS10K_SPLITS
 from t4t_ar.train.synthetic_data import HELD_OUT_SEED
 
 CONFIG_DIR = Path(__file__).parent / "configs"
+PRECISIONS = ("fp32", "bf16", "auto")
+INIT_DEMO = "demo"
+"""`init = "demo"` starts from the demo weights bundled with the package (fine-tuning them)."""
 
 
 class ConfigError(ValueError):
@@ -64,7 +67,11 @@ class TrainConfig:
     warmup_iterations: int = 0
     flip: bool = True
     colour_jitter: float = 0.0
+    camera_effects: float = 0.0
+    """Chance scale of the camera effects augmentation (`camera_effects.py`); 0 = none."""
     class_weighting: str = "none"
+    precision: str = "fp32"
+    """fp32, bf16 (autocast), or auto: bf16 where the CPU computes it in hardware (AMX, AVX-512 BF16), else fp32."""
     workers: int = 2
     seed: int = 0
     log_every: int = 10
@@ -167,8 +174,14 @@ def _check(config: TrainConfig, path: Path | str) -> None:
         problems.append("epochs or iterations must be at least 1")
     if not config.lr > 0 or config.weight_decay < 0 or config.eps <= 0:
         problems.append("lr and eps must be positive and weight_decay not negative")
-    if config.class_weighting not in WEIGHTINGS:
-        problems.append(f"class_weighting must be one of {', '.join(WEIGHTINGS)}")
+    if config.class_weighting not in WEIGHTINGS and config.class_weighting != "from-init":
+        problems.append(f"class_weighting must be from-init or one of {', '.join(WEIGHTINGS)}")
+    if config.class_weighting == "from-init" and not config.init:
+        problems.append("class_weighting from-init needs an init checkpoint")
+    if config.precision not in PRECISIONS:
+        problems.append(f"precision must be one of {', '.join(PRECISIONS)}")
+    if not 0.0 <= config.camera_effects <= 1.0:
+        problems.append("camera_effects must be between 0 and 1")
     if not config.train:
         problems.append("needs at least one [[train]] dataset")
     for role, entries in (("train", config.train), ("val", config.val)):

@@ -28,6 +28,7 @@ from t4t_ar.model.preprocess import normalise
 from t4t_ar.sources.base import SourceError
 from t4t_ar.sources.image_files import read_colour, read_labels
 from t4t_ar.sources.synthetic import SyntheticSource
+from t4t_ar.train.camera_effects import camera_effects
 from t4t_ar.train.synthetic_data import WALK_FRAMES, SyntheticView, read_manifest
 
 IGNORE_INDEX = 255
@@ -196,9 +197,10 @@ class SegmentationSamples(Dataset):
 
     def __init__(self, dataset: Dataset, heads: Sequence[str], size: tuple[int, int] | None,
                  train: bool = False, colour_jitter: float = 0.0, seed: int = 0, resize_labels: bool = True,
-                 flip: bool = True) -> None:
+                 flip: bool = True, camera_effects: float = 0.0) -> None:
         self.dataset, self.heads, self.size = dataset, tuple(heads), size
         self.train, self.colour_jitter, self.seed = train, colour_jitter, seed
+        self.camera_effects = camera_effects
         self.resize_labels, self.flip = resize_labels, flip
         self.epoch = 0
 
@@ -221,6 +223,8 @@ class SegmentationSamples(Dataset):
                 labels = {head: label[:, ::-1] for head, label in labels.items()}
             if self.colour_jitter > 0:
                 image = jitter_colour(image, self.colour_jitter, rng)
+            if self.camera_effects > 0:
+                image = camera_effects(image, self.camera_effects, rng)
         image = normalise(image)
         shape = next(iter(labels.values())).shape if labels else image.shape[:2]
         targets = {head: torch.from_numpy(np.ascontiguousarray(labels[head]).astype(np.int64)) if head in labels

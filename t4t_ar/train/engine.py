@@ -11,6 +11,7 @@ An output folder holds `model.pt` (this project's checkpoint format, with config
 from __future__ import annotations
 
 import csv
+import hashlib
 import os
 import signal
 import threading
@@ -28,9 +29,11 @@ from torch.utils.data import ConcatDataset, DataLoader, Dataset, DistributedSamp
 from tqdm import tqdm
 
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
+from t4t_ar.cpu import has_fast_bf16
 from t4t_ar.model.trans4trans import Trans4Trans
+from t4t_ar.model.weights import DEMO_WEIGHTS
 from t4t_ar.train.class_weights import class_weights
-from t4t_ar.train.config import DatasetConfig, TrainConfig, config_from_dict
+from t4t_ar.train.config import INIT_DEMO, DatasetConfig, TrainConfig, config_from_dict
 from t4t_ar.train.datasets import (
     IGNORE_INDEX,
     RenderedSynthetic,
@@ -178,10 +181,25 @@ def segmentation_loss(outputs: dict[str, torch.Tensor], targets: dict[str, torch
     return losses
 
 
+def autocast_dtype(precision: str, device: torch.device) -> torch.dtype | None:
+    """The autocast type a run's `precision` asks for here: bfloat16, or None for plain float32."""
+    if precision == "bf16" or (precision == "auto" and device.type == "cpu" and has_fast_bf16()):
+        return torch.bfloat16
+    if precision == "auto" and device.type == "cuda" and torch.cuda.is_bf16_supported():
+        return torch.bfloat16
+    return None
+
+
 def train_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer, images: torch.Tensor,
-               targets: dict[str, torch.Tensor], weights: dict[str, torch.Tensor] | None = None) -> dict[str, float]:
-    """One optimisation step on a batch; returns the loss in total and per head, the lr and the batch size."""
-    losses = segmentation_loss(model(images), targets, weights)
+               targets: dict[str, torch.Tensor], weights: dict[str, torch.Tensor] | None = None,
+               autocast: torch.dtype | None = None) -> dict[str, float]:
+    """One optimisation step on a batch; returns the loss in total and per head, the lr and the batch size.
+
+    With `autocast` the forward pass runs in that type; the loss is always taken in float32.
+    """
+    with torch.autocast(images.device.type, dtype=autocast or torch.float32, enabled=autocast is not None):
+        outputs = model(images)
+    losses = segmentation_loss({head: logits.float() for head, logits in outputs.items()}, targets, weights)
     loss = sum(losses.values())
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
@@ -209,12 +227,8 @@ class _Run:
         self.progress = progress and job.is_main
         torch.manual_seed(config.seed)
         self.model = build_model(config.variant, config.heads, config.embed_dim)
-        if config.init:
-            if not Path(config.init).is_file():
-                raise TrainingError(
-                    f"{config.init}: the ImageNet PVT-{config.variant} weights this config starts from are not "
-                    f"there; pass --init FILE, or --init none to train from scratch")
-            load_checkpoint(self.model, config.init)
+        self.init, init_meta = self._initialise()
+        self.autocast = autocast_dtype(config.precision, device)
         self.model.to(device)
         self.heads = self.model.head_names
         self.optimizer = make_optimizer(self.model, config)
@@ -224,8 +238,11 @@ class _Run:
             output.mkdir(parents=True, exist_ok=True)
         self.samples = ConcatDataset([
             SegmentationSamples(dataset, self.heads, config.size, train=True, colour_jitter=config.colour_jitter,
-                                seed=config.seed, flip=config.flip) for dataset in train_sets])
-        self.class_weights = class_weights(train_sets, self.heads, config.class_weighting, self.progress)
+                                seed=config.seed, flip=config.flip, camera_effects=config.camera_effects)
+            for dataset in train_sets])
+        self.class_weights = (_init_class_weights(init_meta, self.heads, config.init)
+                              if config.class_weighting == "from-init"
+                              else class_weights(train_sets, self.heads, config.class_weighting, self.progress))
         self.batches_per_epoch = len(self.samples) // (config.batch_size * job.world_size)
         if self.batches_per_epoch < 1:
             raise TrainingError(f"{len(self.samples)} training images are fewer than one batch of "
@@ -235,6 +252,20 @@ class _Run:
         self.log: list[dict[str, Any]] = []
         self.metrics: dict[str, Any] = {}
         self.parallel = self._wrap()
+
+    def _initialise(self) -> tuple[dict[str, str] | None, dict[str, Any]]:
+        """Loads the config's `init` weights ("demo": the bundled ones); returns their path and sha256, and meta."""
+        init = self.config.init
+        if not init:
+            return None, {}
+        path = DEMO_WEIGHTS if init == INIT_DEMO else Path(init)
+        if not path.is_file():
+            what = "bundled demo weights" if init == INIT_DEMO else f"ImageNet PVT-{self.config.variant} weights"
+            raise TrainingError(f"{path}: the {what} this config starts from are not there; pass --init FILE, "
+                                f"or --init none to train from scratch")
+        meta = load_checkpoint(self.model, path)
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        return {"path": str(path.resolve()), "sha256": digest}, meta
 
     def _wrap(self) -> torch.nn.Module:
         if self.job.world_size == 1:
@@ -311,7 +342,8 @@ class _Run:
         for group in self.optimizer.param_groups:
             group["lr"] = group["base_lr"] * factor
         return train_step(self.parallel, self.optimizer, images.to(self.device),
-                          {head: target.to(self.device) for head, target in targets.items()}, self.class_weights)
+                          {head: target.to(self.device) for head, target in targets.items()}, self.class_weights,
+                          self.autocast)
 
     def _log_row(self, window: list[dict[str, float]], seconds: float) -> dict[str, Any]:
         row: dict[str, Any] = {"iteration": self.iteration, "epoch": self.iteration / self.batches_per_epoch,
@@ -368,7 +400,8 @@ class _Run:
         partial.replace(self.output / "last.pt")
         training = {"config": self.config.as_dict(), "iteration": self.iteration, "total_iterations": self.total,
                     "world_size": self.job.world_size, "metrics": self.metrics, "input_size": list(self.config.size),
-                    "demo": self.config.demo, "replicas_in_sync": in_sync,
+                    "demo": self.config.demo, "replicas_in_sync": in_sync, "init": self.init,
+                    "precision": str(self.autocast or torch.float32).removeprefix("torch."),
                     "class_weights": {head: weights.tolist() for head, weights in (self.class_weights or {}).items()}}
         path = save_checkpoint(self.model, self.output / "model.pt", training)
         write_log(self.output / "log.csv", self.log)
@@ -391,6 +424,15 @@ class _Run:
         self.optimizer.load_state_dict(state["optimizer"])
         self.iteration, self.log, self.metrics = state["iteration"], list(state["log"]), dict(state["metrics"])
         torch.set_rng_state(state["rng"].cpu())
+
+
+def _init_class_weights(meta: dict[str, Any], heads: tuple[str, ...], init: str) -> dict[str, torch.Tensor]:
+    """The class weights the init checkpoint was trained with (`class_weighting = "from-init"`)."""
+    stored = meta.get("training", {}).get("class_weights") or {}
+    missing = [head for head in heads if head not in stored]
+    if missing:
+        raise TrainingError(f"{init}: records no class weights for {', '.join(missing)} (class_weighting from-init)")
+    return {head: torch.tensor(stored[head], dtype=torch.float32) for head in heads}
 
 
 def _ignore_interrupts(_worker: int) -> None:

@@ -210,3 +210,47 @@ def test_epochs_on_the_command_line_replace_the_configs_iterations(tmp_path, syn
                             capture_output=True, text=True, timeout=200)
     assert result.returncode == 0, result.stderr
     assert [int(row["iteration"]) for row in _log(tmp_path / "run")] == [1, 2, 3]  # 6 images, batches of 2
+
+
+def test_bf16_precision_is_chosen_by_what_the_cpu_offers():
+    from t4t_ar.cpu import has_fast_bf16
+    from t4t_ar.train.engine import autocast_dtype
+
+    cpu = torch.device("cpu")
+    assert autocast_dtype("fp32", cpu) is None
+    assert autocast_dtype("bf16", cpu) is torch.bfloat16
+    assert autocast_dtype("auto", cpu) is (torch.bfloat16 if has_fast_bf16() else None)
+    with pytest.raises(ValueError, match="precision must be one of"):
+        _config(precision="fp8")
+
+
+def test_a_bf16_step_learns_like_an_fp32_step():
+    from t4t_ar.train.engine import train_step
+
+    def step(autocast):
+        torch.manual_seed(0)
+        model = build_model("tiny", "dual").train()
+        images = torch.randn(2, 3, 64, 64)
+        targets = {"transparent": torch.randint(0, 12, (2, 64, 64)), "general": torch.randint(0, 13, (2, 64, 64))}
+        optimizer = make_optimizer(model, _config(lr=1e-3))
+        before = [p.detach().clone() for p in model.parameters()]
+        result = train_step(model, optimizer, images, targets, autocast=autocast)
+        moved = sum(float((p.detach() - b).abs().sum()) for p, b in zip(model.parameters(), before))
+        return result["loss"], moved
+
+    (loss32, moved32), (loss16, moved16) = step(None), step(torch.bfloat16)
+    assert np.isfinite(loss16) and loss16 == pytest.approx(loss32, rel=0.02)
+    assert moved16 == pytest.approx(moved32, rel=0.1)
+
+
+def test_fine_tuning_starts_from_the_bundled_weights_and_their_class_weights(tmp_path, synthetic_cache):
+    from t4t_ar.model.weights import DEMO_WEIGHTS
+
+    demo_meta = load_model()[1]
+    config = load_config(str(write_config(tmp_path / "c.toml", synthetic_cache, init="demo", iterations=1,
+                                          class_weighting="from-init", val=[], lr=1e-9)))
+    result = train(config, tmp_path / "run", progress=False)
+    _, meta = load_model(result.checkpoint)
+    assert meta["training"]["init"]["path"] == str(DEMO_WEIGHTS.resolve())
+    assert len(meta["training"]["init"]["sha256"]) == 64
+    assert meta["training"]["class_weights"] == demo_meta["training"]["class_weights"]

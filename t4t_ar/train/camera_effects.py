@@ -1,0 +1,79 @@
+"""What real cameras do to a picture, as training augmentation: exposure, white balance, sensor noise, motion blur,
+defocus, JPEG artefacts and vignetting, each applied at random and seeded, on [0, 1] RGB images."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+EFFECTS = ("exposure", "white balance", "vignetting", "motion blur", "defocus", "noise", "jpeg")
+
+
+def exposure(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Under- or over-exposure by up to about a stop, applied to linear light (highlights clip)."""
+    linear = image ** 2.2
+    return np.clip(linear * rng.uniform(0.45, 2.0), 0, 1) ** (1 / 2.2)
+
+
+def white_balance(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A warm or cool cast: per-channel gains."""
+    warmth = rng.uniform(-0.18, 0.18)
+    gains = np.array([1 + warmth, 1 + rng.uniform(-0.05, 0.05), 1 - warmth], np.float32)
+    return np.clip(image * gains, 0, 1)
+
+
+def vignetting(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Darker corners: a radial fall-off of up to 45% at the corners."""
+    height, width = image.shape[:2]
+    y, x = np.ogrid[:height, :width]
+    radius2 = ((x - width / 2) / (width / 2)) ** 2 + ((y - height / 2) / (height / 2)) ** 2
+    falloff = 1 - rng.uniform(0.1, 0.45) * np.clip(radius2 / 2, 0, 1)
+    return image * falloff[..., None].astype(np.float32)
+
+
+def motion_blur(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A straight smear of 3 to 11 pixels at a random angle, as a head turning fast."""
+    length = int(rng.integers(3, 12))
+    kernel = np.zeros((length, length), np.float32)
+    kernel[length // 2] = 1.0
+    turn = cv2.getRotationMatrix2D((length / 2 - 0.5, length / 2 - 0.5), float(rng.uniform(0, 180)), 1.0)
+    kernel = cv2.warpAffine(kernel, turn, (length, length))
+    return cv2.filter2D(image, -1, kernel / max(float(kernel.sum()), 1e-6))
+
+
+def defocus(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """An out-of-focus blur of 0.5 to 2 pixels."""
+    return cv2.GaussianBlur(image, (0, 0), float(rng.uniform(0.5, 2.0)))
+
+
+def noise(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Shot and read noise: stronger in bright pixels, present everywhere."""
+    read, shot = rng.uniform(0.003, 0.03), rng.uniform(0.0, 0.04)
+    sigma = np.sqrt(read**2 + shot**2 * image)
+    return np.clip(image + rng.standard_normal(image.shape).astype(np.float32) * sigma, 0, 1)
+
+
+def jpeg(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """JPEG compression at quality 20 to 85: blocks and ringing."""
+    pixels = np.clip(image * 255 + 0.5, 0, 255).astype(np.uint8)
+    ok, data = cv2.imencode(".jpg", pixels, [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(20, 86))])
+    return cv2.imdecode(data, cv2.IMREAD_UNCHANGED).astype(np.float32) / 255.0 if ok else image
+
+
+_APPLY = {"exposure": exposure, "white balance": white_balance, "vignetting": vignetting,
+          "motion blur": motion_blur, "defocus": defocus, "noise": noise, "jpeg": jpeg}
+
+
+def camera_effects(image: np.ndarray, chance: float, rng: np.random.Generator) -> np.ndarray:
+    """Each effect in `EFFECTS` order with probability `chance` / 2 (blurs: one of the two at most)."""
+    image = np.ascontiguousarray(image, dtype=np.float32)
+    blurred = False
+    for name in EFFECTS:
+        if rng.random() >= chance / 2:
+            continue
+        if name in ("motion blur", "defocus"):
+            if blurred:
+                continue
+            blurred = True
+        image = _APPLY[name](image, rng).astype(np.float32)
+    return image
