@@ -1,47 +1,84 @@
-"""Make a trained run the bundled demo weights: score it on held-out synthetic walks, store it as float16.
+"""Make a trained run the bundled demo weights when it beats them on held-out synthetic walks; store it as float16.
 
-The score goes into the checkpoint's metadata (`training.held_out`), next to the run's config, so the weights
-say what they are and how well they do. Usage:
+The run and the bundled weights are scored on the same held-out walks: unseen random rooms (`random`, the
+headline) and the five-scene mix (`mix`). The run is bundled only when its mean random-room transparent and
+general mIoU is higher and its mix mIoU stays within `MIX_TOLERANCE` of theirs (else exit 1, unless --force).
+Both scores go into the checkpoint's `training.held_out`, and `training.lineage` lists the weights it was
+fine-tuned from when the run started from the bundled ones. --dry-run scores and compares only (the exit
+status still says whether the run is better). Usage:
   .venv/bin/python scripts/bundle_demo_weights.py runs/synthetic-demo/model.pt [--walks 40] [--frames 5]
+                   [--force] [--dry-run]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 import time
+from collections.abc import Sequence
+from pathlib import Path
 
 from t4t_ar.model import save_checkpoint
-from t4t_ar.model.weights import DEMO_LABEL, DEMO_WEIGHTS, input_size, load_model
-from t4t_ar.sources.synthetic import SCENES
-from t4t_ar.train.datasets import RenderedSynthetic
-from t4t_ar.train.evaluate import evaluate, summarise
-from t4t_ar.train.synthetic_data import HELD_OUT_SEED, plan_views
+from t4t_ar.model.weights import DEMO_LABEL, DEMO_WEIGHTS, load_model
+from t4t_ar.train.held_out import headline, lineage_through, score_held_out_sets, shortfalls, started_from
 
 
-def main() -> None:
+def bundled_scores(bundled: Path, walks: int, frames: int) -> tuple[dict, dict] | None:
+    """The bundled weights' `training` and `{set: results}`, scored now on the same walks as the run."""
+    if not bundled.is_file():
+        return None
+    model, meta = load_model(bundled)
+    scores = score_held_out_sets(model, meta, walks, frames)
+    return meta["training"], {name: entry["results"] for name, entry in scores.items()}
+
+
+def rows(scores: dict) -> dict[str, float]:
+    """mIoU by "set head", the random rooms' mean after their heads."""
+    table = {}
+    for name in ("random", "mix"):
+        for head, results in scores.get(name, {}).items():
+            table[f"{name} {head}"] = results["mIoU"]
+        if name == "random" and name in scores:
+            table["random mean"] = headline(scores[name])
+    return table
+
+
+def print_comparison(candidate: dict, bundled: dict) -> None:
+    """mIoU per set and head, the candidate's beside the bundled weights'."""
+    theirs = rows(bundled)
+    print(f"{'held-out mIoU':<20} {'candidate':>10} {'bundled':>10}")
+    for row, miou in rows(candidate).items():
+        print(f"{row:<20} {100 * miou:9.2f}% " + (f"{100 * theirs[row]:9.2f}%" if row in theirs else f"{'-':>10}"))
+
+
+def main(argv: Sequence[str] | None = None, bundled: Path = DEMO_WEIGHTS) -> int:
+    """Score, compare and (when better, or forced) bundle; the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_checkpoint")
-    parser.add_argument("--walks", type=int, default=40)
-    parser.add_argument("--frames", type=int, default=5)
-    args = parser.parse_args()
+    parser.add_argument("--walks", type=int, default=40, help="held-out walks of each set (default: 40)")
+    parser.add_argument("--frames", type=int, default=5, help="frames a walk (default: 5)")
+    parser.add_argument("--force", action="store_true", help="bundle even when not better")
+    parser.add_argument("--dry-run", action="store_true", help="score and compare only; write nothing")
+    args = parser.parse_args(argv)
     model, meta = load_model(args.run_checkpoint)
-    training = dict(meta["training"])
-    views = plan_views({name: 1.0 for name in SCENES}, args.walks, args.frames, HELD_OUT_SEED)
     began = time.perf_counter()
-    results = summarise(evaluate(model, RenderedSynthetic(views), model.head_names, input_size(meta)))
-    seconds = time.perf_counter() - began
-    training["held_out"] = {
-        "what": f"{len(views)} frames of {args.walks} synthetic walks through {', '.join(SCENES)} (equal shares), "
-                f"seeds {HELD_OUT_SEED}-{HELD_OUT_SEED + args.walks - 1}, never used in training; 320x240",
-        "results": results,
-    }
-    training["description"] = DEMO_LABEL
-    path = save_checkpoint(model, DEMO_WEIGHTS, training, half=True)
-    print(json.dumps({head: {"mIoU": r["mIoU"], "pixAcc": r["pixAcc"]} for head, r in results.items()}, indent=2))
-    print(f"wrote {path} ({path.stat().st_size / 2**20:.1f} MiB); held-out evaluation took {seconds:.0f} s "
-          f"({len(views) / seconds:.1f} images/s including rendering)")
+    held_out = score_held_out_sets(model, meta, args.walks, args.frames)
+    candidate = {name: entry["results"] for name, entry in held_out.items()}
+    old_training, old_scores = bundled_scores(bundled, args.walks, args.frames) or ({}, {})
+    print(f"scored in {time.perf_counter() - began:.0f} s", file=sys.stderr)
+    print_comparison(candidate, old_scores)
+    problems = shortfalls(candidate, old_scores)
+    print("\n".join(f"not better: {problem}" for problem in problems) or "better on held-out data")
+    if args.dry_run or (problems and not args.force):
+        print("dry run: nothing written" if args.dry_run else "not bundled (pass --force to bundle anyway)")
+        return 1 if problems else 0
+    training = dict(meta.get("training", {}))
+    training["lineage"] = lineage_through(bundled, old_training, old_scores) if started_from(training, bundled) else []
+    training["held_out"], training["description"] = held_out, DEMO_LABEL
+    path = save_checkpoint(model, bundled, training, half=True)
+    print(f"wrote {path} ({path.stat().st_size / 2**20:.1f} MiB)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -115,14 +115,16 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--root", help="dataset root (a synthetic cache for synthetic; default: rendered now)")
     evaluate.add_argument("--split", help="split (default: test)")
     evaluate.add_argument("--scene", default="all", help="synthetic scene, or all (default: all)")
-    evaluate.add_argument("--seed", type=int, default=None, help="first synthetic seed (default: 1000000, held out)")
+    evaluate.add_argument("--seed", type=int, default=None,
+                          help="first synthetic seed, at least 1000000 (held out; default: 1000000)")
     evaluate.add_argument("--walks", type=int, default=20, help="synthetic walks (default: 20)")
     evaluate.add_argument("--frames", type=int, default=5, help="synthetic frames a walk (default: 5)")
     evaluate.add_argument("--size", help="model input WxH (default: the checkpoint's training size, else 512)")
     evaluate.add_argument("--variant", default="tiny", help="for checkpoints that do not say (default: tiny)")
     evaluate.add_argument("--heads", default="dual", help="for checkpoints that do not say (default: dual)")
     evaluate.add_argument("--batch-size", type=int, default=4, help="default: 4")
-    evaluate.add_argument("--json", action="store_true", help="print {head: {pixAcc, mIoU, per_class}}")
+    evaluate.add_argument("--json", action="store_true",
+                          help="print {head: {pixAcc, mIoU, per_class}}, and per_scene for --scene all")
     evaluate.add_argument("--sheet", metavar="PNG", help="also draw truth and predictions of a few images here")
 
     add_run_parsers(commands)
@@ -466,8 +468,8 @@ def cmd_train(args: argparse.Namespace) -> None:
 def cmd_eval(args: argparse.Namespace) -> None:
     import time
 
-    from t4t_ar.model.weights import default_weights, describe_weights, input_size, load_model
-    from t4t_ar.train.evaluate import evaluate, summarise
+    from t4t_ar.model.weights import default_weights, describe_lineage, describe_weights, input_size, load_model
+    from t4t_ar.train.evaluate import evaluate_by_group, summarise
 
     weights = Path(args.weights) if args.weights else default_weights()
     model, meta = load_model(weights, args.variant, args.heads)
@@ -481,22 +483,48 @@ def cmd_eval(args: argparse.Namespace) -> None:
     if not heads:
         raise UserError(f"the weights have heads {', '.join(model.head_names)}, but {what} labels "
                         f"{', '.join(dataset.heads)}")
+    scenes = [view.scene for view in dataset.views] if _scored_by_scene(args) else None
     print(f"evaluating {describe_weights(weights, meta)} on {what} "
           f"({len(dataset)} image{'s' if len(dataset) != 1 else ''}) at {size[1]}x{size[0]}", file=sys.stderr)
     began = time.perf_counter()
-    results = summarise(evaluate(model, dataset, heads, size, batch_size=args.batch_size, progress=not args.json))
+    overall, by_scene = evaluate_by_group(model, dataset, heads, size, scenes, batch_size=args.batch_size,
+                                          progress=not args.json)
+    results, per_scene = summarise(overall), {scene: summarise(matrices) for scene, matrices in by_scene.items()}
     seconds = time.perf_counter() - began
     if args.sheet:
         _write_sheet(Path(args.sheet), model, dataset, heads, size, f"{describe_weights(weights, meta)} on {what}")
     if args.json:
-        print(json.dumps(results, indent=2))
+        print(json.dumps({**results, **({"per_scene": per_scene} if scenes else {})}, indent=2))
         return
+    lineage = describe_lineage(meta)
+    if lineage:
+        print(lineage)
+    _print_scores(results)
+    if per_scene:
+        _print_per_scene(per_scene, heads)
+    print(f"{len(dataset) / seconds:.1f} images/s", file=sys.stderr)
+
+
+def _scored_by_scene(args: argparse.Namespace) -> bool:
+    """Whether `t4t-ar eval` also scores each scene: synthetic walks rendered now through all the scenes."""
+    return args.dataset == "synthetic" and not args.root and args.scene == "all"
+
+
+def _print_scores(results: dict) -> None:
+    """Each head's mIoU and pixel accuracy, then its IoU per class."""
     for head, scores in results.items():
         print(f"{head} head: mIoU {100 * scores['mIoU']:.2f}%, pixAcc {100 * scores['pixAcc']:.2f}% "
               f"({len(scores['per_class'])} classes present)")
         for name, iou in scores["per_class"].items():
             print(f"  {name:<12} {100 * iou:6.2f}")
-    print(f"{len(dataset) / seconds:.1f} images/s", file=sys.stderr)
+
+
+def _print_per_scene(per_scene: dict, heads: Sequence[str]) -> None:
+    """A table of each scene's mIoU per head."""
+    width = max(len(scene) for scene in per_scene)
+    print(f"{'mIoU by scene':<{width + 2}}" + "".join(f" {head:>11}" for head in heads))
+    for scene, results in per_scene.items():
+        print(f"  {scene:<{width}}" + "".join(f" {100 * results[head]['mIoU']:11.2f}" for head in heads))
 
 
 def _write_sheet(path: Path, model, dataset, heads, size, title: str) -> None:
@@ -527,7 +555,8 @@ def _eval_dataset(args: argparse.Namespace):
         raise UserError(f"--scene {args.scene}: unknown; choose all or one of {', '.join(SCENES)}")
     seed = HELD_OUT_SEED if args.seed is None else args.seed
     if seed < HELD_OUT_SEED:
-        print(f"t4t-ar: warning: seeds below {HELD_OUT_SEED} may have been used in training", file=sys.stderr)
+        raise UserError(f"--seed {seed}: seeds below {HELD_OUT_SEED} may have been used in training; "
+                        f"held-out seeds start at {HELD_OUT_SEED}")
     scenes = {name: 1.0 for name in SCENES} if args.scene == "all" else {args.scene: 1.0}
     views = plan_views(scenes, args.walks, args.frames, seed)
     return RenderedSynthetic(views), f"synthetic {args.scene} (seeds {seed}-{seed + args.walks - 1})"

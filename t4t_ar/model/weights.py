@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -62,3 +63,28 @@ def describe_weights(path: Path, meta: Mapping[str, Any]) -> str:
     """One line naming the weights, flagging demo weights as such."""
     demo = f" ({DEMO_LABEL})" if meta.get("training", {}).get("demo") else ""
     return f"{path}{demo}"
+
+
+def describe_lineage(meta: Mapping[str, Any]) -> str | None:
+    """One line naming the weights these were fine-tuned from (`training.lineage`), or None."""
+    lineage = meta.get("training", {}).get("lineage") or []
+    if not lineage:
+        return None
+    parent = lineage[-1]
+    scores = "; ".join(f"{name} " + ", ".join(f"{head} {100 * miou:.1f}%" for head, miou in heads.items())
+                       for name, heads in (parent.get("held_out") or {}).items())
+    details = [parent.get("description") or "no description", f"{parent.get('iterations', '?')} iterations"]
+    if scores:
+        details.append(f"held-out mIoU {scores}")
+    if len(lineage) > 1:
+        details.append(f"{len(lineage) - 1} generation{'s' if len(lineage) > 2 else ''} before it")
+    return f"fine-tuned from {str(parent.get('sha256', '?'))[:12]} ({', '.join(details)})"
+
+
+def file_sha256(path: str | Path) -> str:
+    """The SHA-256 of a file's bytes, in hex."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as file:
+        for block in iter(lambda: file.read(2**20), b""):
+            digest.update(block)
+    return digest.hexdigest()

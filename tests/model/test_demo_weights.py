@@ -11,6 +11,7 @@ from t4t_ar.model.weights import DEMO_LABEL, DEMO_WEIGHTS, default_weights, inpu
 from t4t_ar.train.config import config_from_dict
 from t4t_ar.train.datasets import RenderedSynthetic
 from t4t_ar.train.evaluate import evaluate
+from t4t_ar.train.held_out import stored_held_out
 from t4t_ar.train.synthetic_data import HELD_OUT_SEED, plan_views
 
 
@@ -30,8 +31,11 @@ def test_the_demo_weights_are_bundled_small_and_say_what_they_are(demo):
     config = config_from_dict(training["config"])
     assert all(entry.kind == "synthetic" and entry.first_seed + entry.walks <= HELD_OUT_SEED
                for entry in config.train)
-    assert set(training["held_out"]["results"]) == {"transparent", "general"}
-    assert str(HELD_OUT_SEED) in training["held_out"]["what"]
+    held_out = stored_held_out(training)  # {"random", "mix"}, or the older single score of the mix
+    assert "mix" in held_out and set(held_out) <= {"random", "mix"}
+    for entry in held_out.values():
+        assert set(entry["results"]) == {"transparent", "general"} and str(HELD_OUT_SEED) in entry["what"]
+    assert all(len(parent["sha256"]) == 64 for parent in training.get("lineage", []))
 
 
 def test_the_demo_weights_find_the_glass_door_of_an_unseen_corridor(demo):

@@ -13,12 +13,14 @@ from dataset_fixtures import solid_rgb, write_png, write_rgb, write_stanford, wr
 from train_fixtures import CACHE_SPEC, write_config
 
 from t4t_ar.model import build_model, save_checkpoint
-from t4t_ar.model.weights import load_model
+from t4t_ar.model.weights import DEMO_LABEL, load_model
+from t4t_ar.sources.synthetic import SCENES
 from t4t_ar.train.config import load_config
 from t4t_ar.train.datasets import RenderedSynthetic
 from t4t_ar.train.engine import train
-from t4t_ar.train.evaluate import evaluate, summarise
-from t4t_ar.train.synthetic_data import plan_views
+from t4t_ar.train.evaluate import evaluate, evaluate_by_group, summarise
+from t4t_ar.train.metrics import ConfusionMatrix
+from t4t_ar.train.synthetic_data import HELD_OUT_SEED, plan_views
 
 GLASS_DOOR, WINDOW = 5, 4
 
@@ -29,6 +31,14 @@ def trained(tmp_path_factory, synthetic_cache) -> Path:
     folder = tmp_path_factory.mktemp("eval-run")
     config = load_config(str(write_config(folder / "c.toml", synthetic_cache, iterations=2, val=[])))
     return train(config, folder / "run", progress=False).checkpoint
+
+
+@pytest.fixture(scope="module")
+def random_weights(tmp_path_factory) -> Path:
+    """A random-weight dual-head checkpoint at 64x64."""
+    torch.manual_seed(0)
+    path = tmp_path_factory.mktemp("random-weights") / "random.pt"
+    return save_checkpoint(build_model("tiny", "dual"), path, {"input_size": [64, 64]})
 
 
 def _always(tmp_path: Path, head: str, klass: int, heads: str = "dual") -> Path:
@@ -169,3 +179,80 @@ def test_without_weights_and_without_bundled_ones_both_ways_out_are_named(tmp_pa
 def test_a_missing_weights_file(tmp_path):
     assert_user_error(t4t_ar("eval", "--weights", str(tmp_path / "w.pt"), "--dataset", "synthetic"), "w.pt")
 
+
+
+def test_matrices_by_group_add_up_to_the_whole(random_weights):
+    model, _ = load_model(random_weights)
+    views = plan_views({"corridor-glass-door": 1.0, "kitchen-glassware": 1.0}, 2, 2, HELD_OUT_SEED)
+    dataset = RenderedSynthetic(views, 64, 48)
+    overall, by_scene = evaluate_by_group(model, dataset, model.head_names, (64, 64), [v.scene for v in views],
+                                          batch_size=3, progress=False)
+    assert list(by_scene) == ["corridor-glass-door", "kitchen-glassware"]
+    for head, matrix in overall.items():
+        assert matrix.counts.sum() == 4 * 64 * 48
+        assert (by_scene["corridor-glass-door"][head].counts + by_scene["kitchen-glassware"][head].counts
+                == matrix.counts).all()
+        assert by_scene["corridor-glass-door"][head].counts.sum() == 2 * 64 * 48
+    alone, one_group = evaluate_by_group(model, dataset, model.head_names, (64, 64), ["x"] * 4, progress=False)
+    assert list(one_group) == ["x"]
+    assert all((one_group["x"][head].counts == alone[head].counts).all() for head in alone)
+    assert all((alone[head].counts == overall[head].counts).all() for head in alone)
+    with pytest.raises(ValueError, match="3 groups for 4 images"):
+        evaluate_by_group(model, dataset, model.head_names, (64, 64), ["x"] * 3)
+
+
+def test_all_scenes_are_also_scored_scene_by_scene(random_weights):
+    result = t4t_ar("eval", "--weights", str(random_weights), "--dataset", "synthetic", "--scene", "all",
+                    "--walks", "5", "--frames", "1", "--batch-size", "1", "--json")
+    assert result.returncode == 0, result.stderr
+    scores = json.loads(result.stdout)
+    per_scene = scores.pop("per_scene")
+    assert set(scores) == {"transparent", "general"} and set(per_scene) == set(SCENES)
+    for head, overall in scores.items():  # one fully labelled 320x240 frame a scene: the scenes weigh alike
+        assert overall["pixAcc"] == pytest.approx(np.mean([per_scene[scene][head]["pixAcc"] for scene in SCENES]))
+    model, _ = load_model(random_weights)
+    views = plan_views({name: 1.0 for name in SCENES}, 5, 1, HELD_OUT_SEED)
+    totals = {}
+    for scene in SCENES:  # each scene on its own, then their matrices summed: the CLI's per-scene and overall
+        alone = evaluate(model, RenderedSynthetic([view for view in views if view.scene == scene]),
+                         model.head_names, (64, 64), batch_size=1, progress=False)
+        for head, matrix in alone.items():
+            _assert_scores(per_scene[scene][head], matrix.summary())
+            totals.setdefault(head, ConfusionMatrix(matrix.classes)).merge(matrix)
+    for head, matrix in totals.items():
+        _assert_scores(scores[head], matrix.summary())
+
+
+def _assert_scores(got: dict, expected: dict) -> None:
+    """Equal but for a few pixels (a random model's near ties may fall either way in another process)."""
+    assert got["per_class"] == pytest.approx(expected["per_class"], abs=2e-3)
+    assert (got["pixAcc"], got["mIoU"]) == pytest.approx((expected["pixAcc"], expected["mIoU"]), abs=2e-3)
+
+
+def test_the_text_names_the_parent_weights_and_tabulates_the_scenes(tmp_path):
+    parent = {"sha256": "0123456789abcdef" * 4, "description": DEMO_LABEL, "iterations": 3400,
+              "held_out": {"mix": {"transparent": 0.652, "general": 0.818}}}
+    weights = save_checkpoint(build_model("tiny", "dual"), tmp_path / "child.pt",
+                              {"input_size": [64, 64], "lineage": [parent]})
+    result = t4t_ar("eval", "--weights", str(weights), "--dataset", "synthetic", "--walks", "5", "--frames", "1")
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert lines[0] == (f"fine-tuned from 0123456789ab ({DEMO_LABEL}, 3400 iterations, "
+                        "held-out mIoU mix transparent 65.2%, general 81.8%)")
+    table = lines.index(next(line for line in lines if line.startswith("mIoU by scene")))
+    assert lines[table].split()[-2:] == ["transparent", "general"]
+    rows = [line.split() for line in lines[table + 1:]]
+    assert sorted(row[0] for row in rows) == sorted(SCENES)
+    assert all(0 <= float(value) <= 100 for row in rows for value in row[1:])
+
+
+def test_one_scene_is_scored_as_one(random_weights):
+    result = t4t_ar("eval", "--weights", str(random_weights), "--dataset", "synthetic", "--scene", "random",
+                    "--walks", "1", "--frames", "1", "--json")
+    assert result.returncode == 0, result.stderr
+    assert set(json.loads(result.stdout)) == {"transparent", "general"}
+
+
+def test_seeds_below_the_held_out_ones_are_refused(random_weights):
+    assert_user_error(t4t_ar("eval", "--weights", str(random_weights), "--dataset", "synthetic", "--seed", "999999"),
+                      "--seed 999999", str(HELD_OUT_SEED))
