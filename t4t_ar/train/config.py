@@ -70,6 +70,8 @@ class TrainConfig:
     camera_effects: float = 0.0
     """Chance scale of the camera effects augmentation (`camera_effects.py`); 0 = none."""
     class_weighting: str = "none"
+    channels_last: bool = False
+    """Keep images and convolution weights channels-last (13% faster training here, in bf16 at 320x256)."""
     precision: str = "fp32"
     """fp32, bf16 (autocast), or auto: bf16 where the CPU computes it in hardware (AMX, AVX-512 BF16), else fp32."""
     workers: int = 2

@@ -229,7 +229,8 @@ class _Run:
         self.model = build_model(config.variant, config.heads, config.embed_dim)
         self.init, init_meta = self._initialise()
         self.autocast = autocast_dtype(config.precision, device)
-        self.model.to(device)
+        self.memory_format = torch.channels_last if config.channels_last else torch.contiguous_format
+        self.model.to(device, memory_format=self.memory_format)
         self.heads = self.model.head_names
         self.optimizer = make_optimizer(self.model, config)
         train_sets = open_datasets(config.train, output, "train", job)
@@ -341,7 +342,7 @@ class _Run:
         factor = learning_rate_factor(self.config, self.iteration, self.total)
         for group in self.optimizer.param_groups:
             group["lr"] = group["base_lr"] * factor
-        return train_step(self.parallel, self.optimizer, images.to(self.device),
+        return train_step(self.parallel, self.optimizer, images.to(self.device, memory_format=self.memory_format),
                           {head: target.to(self.device) for head, target in targets.items()}, self.class_weights,
                           self.autocast)
 
