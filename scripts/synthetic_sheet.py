@@ -1,6 +1,7 @@
-"""Draws docs/synthetic-scenes.png: a mid-walk frame of every synthetic scene (colour, depth, both label sets).
+"""Draws docs/synthetic-scenes.png: a mid-walk frame of every synthetic scene (colour, depth, both label sets);
+with --generated N, a frame of each of N generated buildings (`random`, seeds from --seed on) instead.
 
-Usage: .venv/bin/python scripts/synthetic_sheet.py [-o docs/synthetic-scenes.png] [--seed 0]
+Usage: .venv/bin/python scripts/synthetic_sheet.py [-o docs/synthetic-scenes.png] [--seed 0] [--generated N]
 """
 
 from __future__ import annotations
@@ -41,11 +42,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--output", default="docs/synthetic-scenes.png")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--generated", type=int, default=0, help="draw N generated buildings instead")
     args = parser.parse_args()
     rows = []
-    for scene in tqdm(SCENES, unit="scene"):
-        source = SyntheticSource(scene, frames=150, seed=args.seed)
-        rows.append(row(source.frame(60), scene))
+    walks = ([("random", args.seed + i) for i in range(args.generated)] if args.generated
+             else [(scene, args.seed) for scene in SCENES])
+    for scene, seed in tqdm(walks, unit="walk"):
+        source = SyntheticSource(scene, frames=150, seed=seed)
+        name = f"{scene} {seed}: {source.scene.goal}" if source.scene.goal else scene
+        rows.append(row(source.frame(100 if args.generated else 60), name))
     header = np.zeros((24, TILE[0] * 4, 3), np.uint8)
     for column, title in enumerate(("colour", "depth (0-8 m)", "transparent labels", "general labels")):
         cv2.putText(header, title, (column * TILE[0] + 6, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1)

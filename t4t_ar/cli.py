@@ -72,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     synth = commands.add_parser("synth", help="render a synthetic walk through a scene to an MCAP recording")
     synth.add_argument("scene", metavar="SCENE", help="corridor-glass-door, glass-wall-lobby, office-windows, "
-                       "kitchen-glassware or random")
+                       "kitchen-glassware, random (a generated building), random-glass-door or random-doorway")
     _add_source_options(synth, default_frames=90)
     synth.add_argument("--size", default="640x480", help="image size WxH (default: 640x480, the RealSense's)")
     _add_output_options(synth)

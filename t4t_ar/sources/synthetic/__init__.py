@@ -2,8 +2,9 @@
 
 Scenes (`SCENES`): "corridor-glass-door" (walk along a corridor towards a closed double glass door, slowing to
 a stop 0.8 m before it, a furnished room visible behind), "glass-wall-lobby", "office-windows",
-"kitchen-glassware" and "random" (a seeded random room). The same scene, seed, frame count and glass depth mode
-give bit-identical frames.
+"kitchen-glassware" and "random" (a generated building: random layout, finishes, light, glazing and goal; see
+`random_room`); `SCENE_VARIANTS` "random-glass-door" and "random-doorway" fix its goal. The same scene, seed,
+frame count and glass depth mode give bit-identical frames.
 
 Ground truth. Both label images name the first surface each pixel's ray hits, so labels always agree with the
 geometry; what lies behind glass shows only in colour and ("through") depth. Choices:
@@ -16,7 +17,9 @@ geometry; what lies behind glass shows only in colour and ("through") depth. Cho
 - general (Stanford2D3D) labels: glass door -> door; window -> window; glass wall -> window (it is glazing, and
   calling it wall would hide that a camera sees through it); glass shelf -> bookcase (shelving); every
   transparent thing (cup, bowl, bottle, jar or tank, box, eyeglass) and the freezer -> clutter. Kitchen
-  counters are tables; ceiling light panels are ceiling. The outdoor backdrop is only ever seen through windows
+  counters are tables; ceiling light panels are ceiling. In generated buildings a glass railing is a low glass
+  wall; a display cabinet's glass, posts and shelves are "shelf" (general: bookcase); a glass table top is "shelf"
+  (general: table); manifestation bands and dots take the class of the glass they are printed on. The outdoor backdrop is only ever seen through windows
   and carries "wall" (with transparent background); a ray that hits nothing is wall / background.
 
 Depth: camera-z metres, 0 = no measurement. Glass either passes through to the first opaque surface behind it
@@ -31,7 +34,8 @@ down; a walk slows to a stop at the end of its path (0.8 m before the corridor's
 source has more frames, and a walk too short for the whole path starts part-way along it, so that every walk
 arrives where its scene matters. Iterating renders two frames at a time on worker threads (and keeps OpenCV
 single-threaded meanwhile, whose spinning workers would slow the ray caster); the frames are the same either way.
-Module map: layouts / random_room (scene builders) -> objects, rooms, tabletop (labelled parts from primitives)
+Module map: layouts / random_room (scene builders; floorplan, furnishing and finishes for generated ones) ->
+objects, glazing, rooms, tabletop (labelled parts from primitives)
 -> scene (Part, Light, Scene) -> raycast (open3d geometry, tables) -> render (shading, glass) -> sensor ->
 source (SyntheticSource); materials and textures give surfaces their look; trajectory gives the poses.
 """
