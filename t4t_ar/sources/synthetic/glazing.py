@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from t4t_ar.sources.synthetic.objects import Position, _place
+from t4t_ar.sources.synthetic.objects import Position, _place, wall_spans
 from t4t_ar.sources.synthetic.primitives import Mesh, box, cylinder, pane
 from t4t_ar.sources.synthetic.scene import Part, parts
 
@@ -91,13 +91,7 @@ def glazed_wall(start: Sequence[float], end: Sequence[float], height: float, rng
     With `bottom` > 0 it stands on an opaque upstand (a shopfront's stall riser); as a railing, give a low height.
     """
     start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    length = float(np.linalg.norm(end - start))
-    yaw = float(np.arctan2(*(end - start)[::-1]))
-    spans, cursor = [], 0.0
-    for offset, width in sorted(gaps):
-        spans.append((cursor, offset))
-        cursor = offset + width
-    spans.append((cursor, length))
+    spans, yaw = wall_spans(start, end, gaps)
     glass, metal, film, riser = [], [], [], []
     for a, b in spans:
         if b - a < 0.05:

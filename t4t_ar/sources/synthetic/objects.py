@@ -148,17 +148,23 @@ def window(position: Position, yaw: float = 0.0, width: float = 1.4, height: flo
             + parts(_place([glass], position, yaw), "clear glass", "window", "window", thin=True))
 
 
-def glass_wall(start: Sequence[float], end: Sequence[float], height: float, gaps: Sequence[tuple[float, float]] = (),
-               panel: float = 1.5) -> list[Part]:
-    """A glass partition from `start` to `end` (floor x, y) with thin posts; `gaps` are (offset, width) left open."""
-    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+def wall_spans(start: np.ndarray, end: np.ndarray, gaps: Sequence[tuple[float, float]]
+               ) -> tuple[list[tuple[float, float]], float]:
+    """The stretches (from, to) along a wall from `start` to `end` between its gaps (offset, width), and its yaw."""
     length = float(np.linalg.norm(end - start))
-    yaw = float(np.arctan2(*(end - start)[::-1]))
     spans, cursor = [], 0.0
     for offset, width in sorted(gaps):
         spans.append((cursor, offset))
         cursor = offset + width
     spans.append((cursor, length))
+    return spans, float(np.arctan2(*(end - start)[::-1]))
+
+
+def glass_wall(start: Sequence[float], end: Sequence[float], height: float, gaps: Sequence[tuple[float, float]] = (),
+               panel: float = 1.5) -> list[Part]:
+    """A glass partition from `start` to `end` (floor x, y) with thin posts; `gaps` are (offset, width) left open."""
+    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    spans, yaw = wall_spans(start, end, gaps)
     glass, metal = [], []
     for a, b in spans:
         if b - a < 0.05:
