@@ -2,7 +2,7 @@
 
 Every segmenter returns, per head, the label map at the frame's resolution, the confidence (largest softmax
 probability) and the probabilities of the head's stuff classes. The network runs at its checkpoint's training
-size (the demo weights: 256x192); probabilities are computed there and resized bilinearly to the frame.
+size (the demo weights: 320x256); probabilities are computed there and resized bilinearly to the frame.
 The onnxruntime backend exports the checkpoint to ONNX once and keeps it in a cache folder
 ($XDG_CACHE_HOME/t4t-ar/onnx, else ~/.cache/t4t-ar/onnx), keyed by the checkpoint's contents and the size.
 """

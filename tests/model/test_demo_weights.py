@@ -27,7 +27,7 @@ def test_the_demo_weights_are_bundled_small_and_say_what_they_are(demo):
     assert (model.variant, model.head_names) == ("tiny", ("transparent", "general"))
     training = meta["training"]
     assert training["demo"] is True and training["description"] == DEMO_LABEL
-    assert input_size(meta) == (192, 256)
+    assert input_size(meta) == (256, 320)  # fine-tuned at 320x256, so that glassware has pixels
     config = config_from_dict(training["config"])
     assert all(entry.kind == "synthetic" and entry.first_seed + entry.walks <= HELD_OUT_SEED
                for entry in config.train)
@@ -35,7 +35,13 @@ def test_the_demo_weights_are_bundled_small_and_say_what_they_are(demo):
     assert "mix" in held_out and set(held_out) <= {"random", "mix"}
     for entry in held_out.values():
         assert set(entry["results"]) == {"transparent", "general"} and str(HELD_OUT_SEED) in entry["what"]
-    assert all(len(parent["sha256"]) == 64 for parent in training.get("lineage", []))
+    lineage = training["lineage"]
+    assert len(lineage) >= 1 and all(len(parent["sha256"]) == 64 for parent in lineage)
+    assert training["init"]["sha256"] == lineage[-1]["sha256"], "fine-tuned from the weights bundled before them"
+    assert set(held_out) == {"random", "mix"}
+    for name, scores in lineage[-1]["held_out"].items():  # better than their parent on the same walks
+        mine = {head: result["mIoU"] for head, result in held_out[name]["results"].items()}
+        assert sum(mine.values()) > sum(scores.values())
 
 
 def test_the_demo_weights_find_the_glass_door_of_an_unseen_corridor(demo):

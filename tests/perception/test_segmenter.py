@@ -62,7 +62,7 @@ def test_the_demo_weights_segment_a_held_out_frame(frame, torch_segmenter):
 
 
 def test_onnxruntime_agrees_with_torch(frame, torch_segmenter, onnx_segmenter):
-    assert onnx_segmenter.input_size == torch_segmenter.input_size == (192, 256)
+    assert onnx_segmenter.input_size == torch_segmenter.input_size == (256, 320)
     torch_result, onnx_result = torch_segmenter.segment(frame), onnx_segmenter.segment(frame)
     for head in frame.labels:
         agree = (torch_result.heads[head].labels == onnx_result.heads[head].labels).mean()
@@ -71,13 +71,13 @@ def test_onnxruntime_agrees_with_torch(frame, torch_segmenter, onnx_segmenter):
 
 
 def test_the_onnx_export_is_cached_by_contents_and_size(onnx_segmenter, tmp_path):
-    cached = onnx_cache_path(weights.DEMO_WEIGHTS, (192, 256), onnx_segmenter.session.path.parent)
+    cached = onnx_cache_path(weights.DEMO_WEIGHTS, (256, 320), onnx_segmenter.session.path.parent)
     assert cached == onnx_segmenter.session.path and cached.is_file()
     assert onnx_cache_path(weights.DEMO_WEIGHTS, (256, 256), tmp_path).name != cached.name
     copy = tmp_path / "other.pt"
     data = weights.DEMO_WEIGHTS.read_bytes()
     copy.write_bytes(data[:-1] + bytes([data[-1] ^ 1]))  # one bit changed
-    assert onnx_cache_path(copy, (192, 256), tmp_path).name.split("-")[-2] != cached.name.split("-")[-2]
+    assert onnx_cache_path(copy, (256, 320), tmp_path).name.split("-")[-2] != cached.name.split("-")[-2]
 
 
 def test_a_missing_checkpoint_is_named(tmp_path):

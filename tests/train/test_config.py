@@ -15,7 +15,16 @@ PAPER_MODELS = [f"trans4trans-{variant}-{heads}" for variant in ("tiny", "small"
 
 
 def test_the_six_paper_models_and_the_demo_are_bundled():
-    assert set(bundled_configs()) == {*PAPER_MODELS, "synthetic-demo"}
+    assert set(bundled_configs()) == {*PAPER_MODELS, "synthetic-demo", "synthetic-generalise"}
+
+
+def test_the_generalising_run_fine_tunes_the_bundled_weights_on_generated_buildings():
+    config = load_config("synthetic-generalise")
+    assert (config.init, config.class_weighting, config.precision) == ("demo", "from-init", "auto")
+    assert config.size == (256, 320) and config.camera_effects > 0 and config.channels_last
+    [train] = config.train
+    assert max(train.scenes, key=train.scenes.get) == "random"
+    assert train.first_seed + train.walks <= 1_000_000
 
 
 @pytest.mark.parametrize("name", PAPER_MODELS)
@@ -61,7 +70,10 @@ def test_a_path_and_overrides(tmp_path):
     (f'[[train]]\nkind = "synthetic"\nscenes = {{random = 1.0}}\nwalks = 10\nfirst_seed = {HELD_OUT_SEED - 5}\n',
      ["held out"]),
     ("variant = [", ["not valid TOML"]),
-    ('class_weighting = "heavy"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["class_weighting must be one of none"]),
+    ('class_weighting = "heavy"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["class_weighting must be from-init or one of none"]),
+    ('precision = "fp8"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["precision must be one of fp32, bf16, auto"]),
+    ('camera_effects = 2.0\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["camera_effects must be between 0 and 1"]),
+    ('class_weighting = "from-init"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["from-init needs an init"]),
 ])
 def test_mistakes_name_the_file_and_the_field(tmp_path, text, fragments):
     path = tmp_path / "bad.toml"
