@@ -9,7 +9,6 @@ The onnxruntime backend exports the checkpoint to ONNX once and keeps it in a ca
 
 from __future__ import annotations
 
-import hashlib
 import os
 import sys
 import time
@@ -158,12 +157,10 @@ def _export(model, path: Path, size: tuple[int, int]) -> None:
 
 def onnx_cache_path(weights: Path, size: tuple[int, int], cache: Path | None = None) -> Path:
     """Where the ONNX export of `weights` at `size` (height, width) is kept."""
-    digest = hashlib.sha256()
-    with open(weights, "rb") as file:
-        for block in iter(lambda: file.read(2**20), b""):
-            digest.update(block)
+    from t4t_ar.model.weights import file_sha256
+
     folder = cache or default_cache()
-    return folder / f"{weights.stem}-{digest.hexdigest()[:12]}-{size[1]}x{size[0]}.onnx"
+    return folder / f"{weights.stem}-{file_sha256(weights)[:12]}-{size[1]}x{size[0]}.onnx"
 
 
 def default_cache() -> Path:

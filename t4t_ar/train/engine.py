@@ -11,7 +11,6 @@ An output folder holds `model.pt` (this project's checkpoint format, with config
 from __future__ import annotations
 
 import csv
-import hashlib
 import os
 import signal
 import threading
@@ -31,7 +30,7 @@ from tqdm import tqdm
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.cpu import has_fast_bf16
 from t4t_ar.model.trans4trans import Trans4Trans
-from t4t_ar.model.weights import DEMO_WEIGHTS
+from t4t_ar.model.weights import DEMO_WEIGHTS, file_sha256
 from t4t_ar.train.class_weights import class_weights
 from t4t_ar.train.config import INIT_DEMO, DatasetConfig, TrainConfig, config_from_dict
 from t4t_ar.train.datasets import (
@@ -265,8 +264,7 @@ class _Run:
             raise TrainingError(f"{path}: the {what} this config starts from are not there; pass --init FILE, "
                                 f"or --init none to train from scratch")
         meta = load_checkpoint(self.model, path)
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
-        return {"path": str(path.resolve()), "sha256": digest}, meta
+        return {"path": str(path.resolve()), "sha256": file_sha256(path)}, meta
 
     def _wrap(self) -> torch.nn.Module:
         if self.job.world_size == 1:

@@ -8,7 +8,7 @@ whiteboards, wooden doors. Glass things are left out of a room built with `glass
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -58,8 +58,7 @@ def _counter(rng: np.random.Generator, x: float, y: float, yaw: float, length: f
     if glass:
         # Along the worktop, in the counter's own frame turned into the room.
         ware = _glassware(rng, (0.0, 0.0), (length - 0.2, 0.4), 0.92, 7)
-        found += [Part(p.mesh.placed((x, y, 0.0), yaw), p.material, p.general, p.transparent, p.smooth, p.tint,
-                       p.thin) for p in ware]
+        found += [replace(p, mesh=p.mesh.placed((x, y, 0.0), yaw)) for p in ware]
     return found
 
 

@@ -11,7 +11,7 @@ leads through an open doorway in a building without any glass, for checking that
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -221,7 +221,6 @@ def random_scene(rng: np.random.Generator, goal: str | None = None, glass: bool 
     main = _Room(width, depth, height, Floorplan(width, depth, np.zeros((2, 2))), {}, [])
     through = None
     if layout == "suite":
-        main.plan = Floorplan(width, depth, np.array([[0.0, 0.0], [0.0, 0.1]]))
         through = _cross_wall(rng, main, glass)
     path = _path(rng, width, depth, goal, goal_x, through)
     main.plan.path = path
@@ -258,8 +257,7 @@ def random_scene(rng: np.random.Generator, goal: str | None = None, glass: bool 
         scene.add(ob.ceiling_light((x, y), height, tuple(rng.uniform((0.3, 0.3), (1.2, 1.2)))))
     scene.lights = lamps(rng, lighting, lamp_spots)
     if lighting.kind == "back-lit" and omit:
-        back_light = scene.lights[-1]
-        scene.lights[-1] = type(back_light)(lamp_spots[-1], back_light.colour, back_light.strength * 2.5)
+        scene.lights[-1] = replace(scene.lights[-1], strength=scene.lights[-1].strength * 2.5)
     scene.path = path
     scene.goal, scene.goal_at = goal, (goal_x, depth)
     return scene
