@@ -5,6 +5,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -15,6 +16,24 @@ def t4t_ar(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
     """The finished process of `t4t-ar ARGS`."""
     command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar.cli"]
     return subprocess.run(command + list(args), capture_output=True, text=True, timeout=timeout)
+
+
+# Run by a fresh, small Python: a child inherits its parent's peak memory in its rusage (vfork shares the parent's
+# pages until exec, and Linux carries the high-water mark across exec), so the test process must not be the parent.
+_MEASURED = ("import resource, subprocess, sys; code = subprocess.call(sys.argv[2:]); "
+             "open(sys.argv[1], 'w').write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)); "
+             "sys.exit(code if code >= 0 else 128 - code)")
+
+
+def t4t_ar_peak(*args: str, timeout: float = 300) -> tuple[subprocess.CompletedProcess, float]:
+    """The finished process of `t4t-ar ARGS` and its peak resident memory in MB, from the kernel's rusage of it."""
+    command = ([str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar.cli"]) + list(args)
+    with tempfile.TemporaryDirectory() as folder:
+        peak_file = Path(folder) / "peak_kb"
+        result = subprocess.run([sys.executable, "-c", _MEASURED, str(peak_file), *command], capture_output=True,
+                                text=True, timeout=timeout)
+        peak_kb = int(peak_file.read_text())
+    return subprocess.CompletedProcess(command, result.returncode, result.stdout, result.stderr), peak_kb / 1024
 
 
 def assert_user_error(result: subprocess.CompletedProcess, *fragments: str) -> None:

@@ -66,7 +66,8 @@ class PVT(nn.Module):
             raise ValueError(f"unknown PVT variant {variant!r}; valid: {', '.join(DEPTHS)}")
         self.variant = variant
         depths = DEPTHS[variant]
-        drop_rates = torch.linspace(0, drop_path_rate, sum(depths)).tolist()
+        # on the CPU even while a model is built on the meta device (checkpoint shapes are checked on one)
+        drop_rates = torch.linspace(0, drop_path_rate, sum(depths), device="cpu").tolist()
         in_channels = 3
         for stage, (dim, heads, mlp, sr, patch, grid, depth) in enumerate(
             zip(CHANNELS, NUM_HEADS, MLP_RATIOS, SR_RATIOS, PATCH_SIZES, PRETRAIN_GRIDS, depths), start=1

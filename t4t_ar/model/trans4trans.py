@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import reprlib
 from collections.abc import Sequence
 
 import torch
@@ -23,15 +24,26 @@ HEAD_PRESETS: dict[str, tuple[str, ...]] = {
 
 INPUT_MULTIPLE = 32
 MIN_INPUT_SIDE = 64  # the stage-3 TPM reduces its 1/16 map by 4 more: 64 px is the least that leaves a token
+MAX_INPUT_SIDE = 4096
+"""The widest input side accepted (8 times the paper's 512): beyond it one image's activations outgrow memory."""
+MAX_EMBED_DIM = 256
+"""The widest TPM embedding built: four times the paper's 64 (a medium dual training state stays under 1 GiB)."""
 
 
 def check_input_size(height: int, width: int) -> None:
-    """Raise ValueError unless both sides are multiples of 32 and at least 64."""
-    if height % INPUT_MULTIPLE or width % INPUT_MULTIPLE or min(height, width) < MIN_INPUT_SIDE:
+    """Raise ValueError unless both sides are multiples of 32 from 64 to 4096."""
+    if not all(side % INPUT_MULTIPLE == 0 and MIN_INPUT_SIDE <= side <= MAX_INPUT_SIDE for side in (height, width)):
         raise ValueError(
-            f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} of at least "
-            f"{MIN_INPUT_SIDE} on both sides"
+            f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} from "
+            f"{MIN_INPUT_SIDE} to {MAX_INPUT_SIDE} on both sides"
         )
+
+
+def check_embed_dim(embed_dim: object) -> None:
+    """Raise ValueError unless `embed_dim` is an even whole number from 2 to 256."""
+    whole = isinstance(embed_dim, int) and not isinstance(embed_dim, bool)
+    if not whole or embed_dim % 2 or not 2 <= embed_dim <= MAX_EMBED_DIM:
+        raise ValueError(f"embed_dim must be an even number from 2 to {MAX_EMBED_DIM}, got {reprlib.repr(embed_dim)}")
 
 
 class Trans4Trans(nn.Module):
@@ -78,6 +90,5 @@ def build_model(
     """Build a Trans4Trans model of variant tiny, small or medium with the named heads."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; valid: {', '.join(VARIANTS)}")
-    if embed_dim <= 0 or embed_dim % 2:
-        raise ValueError(f"embed_dim must be a positive even number, got {embed_dim}")
+    check_embed_dim(embed_dim)
     return Trans4Trans(variant, resolve_heads(heads), embed_dim)

@@ -7,7 +7,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from t4t_ar.model.checkpoint import PROJECT_FORMAT, load_contents, read_checkpoint
+import torch
+
+from t4t_ar.model.checkpoint import PROJECT_FORMAT, fitted_state, load_contents, project_metadata, read_checkpoint
 from t4t_ar.model.trans4trans import Trans4Trans, build_model
 
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
@@ -43,12 +45,16 @@ def load_model(weights: str | Path | None = None, variant: str = "tiny", heads: 
     """The model of `weights` (default: the bundled demo weights) in eval mode, and its metadata.
 
     A t4t-ar checkpoint says its own variant, heads and embedding; other layouts are built from the arguments.
+    Both are checked, metadata and tensor shapes, before the model is built.
     """
     path = resolve_weights(weights)
     raw = read_checkpoint(path)  # read once: the metadata decides the model, then the weights fill it
     own = isinstance(raw, Mapping) and raw.get("format") == PROJECT_FORMAT
-    meta = dict(raw.get("meta", {})) if own else {}
-    model = build_model(meta.get("variant", variant), meta.get("heads", heads), meta.get("embed_dim", embed_dim))
+    meta = project_metadata(raw, path) if own else {}
+    spec = (meta.get("variant", variant), meta.get("heads", heads), meta.get("embed_dim", embed_dim))
+    with torch.device("meta"):  # a model without storage: the shapes are compared before any memory is spent
+        fitted_state(build_model(*spec), raw, path)
+    model = build_model(*spec)
     load_contents(model, raw, path)
     return model.eval(), meta
 

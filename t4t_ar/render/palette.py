@@ -14,6 +14,7 @@ on both sides of the outline so that it stands out from light and dark surroundi
 from __future__ import annotations
 
 import re
+import reprlib
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,6 +32,10 @@ BUNDLED_PALETTES: tuple[str, ...] = ("cvd-safe", "high-contrast", "monochrome-ou
 """The palettes that ship with t4t-ar: the viewer never writes over them, nor saves a palette under their names."""
 PALETTE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 """A palette saved by name: letters, digits, '-' and '_', so that it is a plain file name."""
+MAX_DESCRIPTION_CHARS = 500
+"""A palette's description (whom it serves) is at most this many characters."""
+MAX_PALETTE_BYTES = 64 * 1024
+"""A palette file is read only up to this size (the bundled ones are about 2 kB)."""
 STYLES: tuple[str, ...] = ("fill", "outline", "hatch", "outline+fill")
 CLASS_FIELDS = ("colour", "opacity", "style", "outline_px", "casing", "label", "show")
 GLOBAL_FIELDS = ("name", "description", "display", "dimming", "edge_enhancement", "label_scale", "defaults", "classes")
@@ -119,11 +124,18 @@ def load_palette(name_or_path: str | Path = DEFAULT_PALETTE) -> Palette:
     """The palette in a TOML file (or a bundled palette by name), validated."""
     path = find_palette(str(name_or_path))
     try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
+        with path.open("rb") as file:
+            data = file.read(MAX_PALETTE_BYTES + 1)
     except FileNotFoundError:
         raise PaletteError(f"{path}: no such palette file") from None
+    if len(data) > MAX_PALETTE_BYTES:
+        raise PaletteError(f"{path}: larger than the {MAX_PALETTE_BYTES // 1024} KiB a palette file may be")
+    try:
+        document = tomllib.loads(data.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise PaletteError(f"{path}: not valid TOML ({error})") from None
+    except RecursionError:
+        raise PaletteError(f"{path}: not valid TOML (arrays or tables nested too deeply)") from None
     return palette_from_dict(document, path)
 
 
@@ -149,7 +161,7 @@ def palette_from_dict(document: dict, path: Path | None = None) -> Palette:
                            "needs a table)")
     return Palette(
         name=_text(where, "name", document.get("name", path.stem if path else "")),
-        description=_text(where, "description", document.get("description", "")),
+        description=_text(where, "description", document.get("description", ""), MAX_DESCRIPTION_CHARS),
         display=_choice(where, "display", document.get("display", "video"), DISPLAY_MODELS),
         classes=styles,
         dimming=_number(where, "dimming", document.get("dimming", 0.0), 0.0, 1.0),
@@ -233,30 +245,34 @@ def _colour(where: str, name: str, value: object) -> Colour:
         if all(0 <= v <= 255 for v in value):
             return tuple(value)
         raise PaletteError(f"{where}: {name}: {value} is out of range; each of r, g, b is 0-255")
-    raise PaletteError(f"{where}: {name}: {value!r} is not a colour; give \"#RRGGBB\" or [r, g, b] with 0-255")
+    raise PaletteError(f"{where}: {name}: {reprlib.repr(value)} is not a colour; give \"#RRGGBB\" or [r, g, b] "
+                       "with 0-255")
 
 
 def _number(where: str, name: str, value: object, low: float, high: float, integer: bool = False) -> float:
     kinds = (int,) if integer else (int, float)
     if isinstance(value, bool) or not isinstance(value, kinds) or not low <= value <= high:
         kind = "a whole number" if integer else "a number"
-        raise PaletteError(f"{where}: {name}: {value!r} must be {kind} from {low:g} to {high:g}")
+        raise PaletteError(f"{where}: {name}: {reprlib.repr(value)} must be {kind} from {low:g} to {high:g}")
     return value if integer else float(value)
 
 
 def _choice(where: str, name: str, value: object, allowed: tuple[str, ...]) -> str:
     if value not in allowed:
-        raise PaletteError(f"{where}: {name}: {value!r} is not allowed; choose one of {', '.join(allowed)}")
+        raise PaletteError(f"{where}: {name}: {reprlib.repr(value)} is not allowed; choose one of "
+                           f"{', '.join(allowed)}")
     return value
 
 
 def _flag(where: str, name: str, value: object) -> bool:
     if not isinstance(value, bool):
-        raise PaletteError(f"{where}: {name}: {value!r} must be true or false")
+        raise PaletteError(f"{where}: {name}: {reprlib.repr(value)} must be true or false")
     return value
 
 
-def _text(where: str, name: str, value: object) -> str:
+def _text(where: str, name: str, value: object, limit: int | None = None) -> str:
     if not isinstance(value, str):
         raise PaletteError(f"{where}: {name}: must be text")
+    if limit is not None and len(value) > limit:
+        raise PaletteError(f"{where}: {name}: {len(value)} characters, more than the {limit} allowed")
     return value

@@ -8,20 +8,28 @@ render, and its images are cached under the run's output folder on first use.
 
 from __future__ import annotations
 
+import reprlib
 import tomllib
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from t4t_ar.model.trans4trans import VARIANTS, check_input_size, resolve_heads
+from t4t_ar.model.trans4trans import VARIANTS, check_embed_dim, check_input_size, resolve_heads
 from t4t_ar.train.class_weights import WEIGHTINGS
 from t4t_ar.train.datasets import DATASET_KINDS, STANFORD_FOLDS, TRANS10K_SPLITS
-from t4t_ar.train.synthetic_data import HELD_OUT_SEED
+from t4t_ar.train.synthetic_data import HELD_OUT_SEED, MANIFEST
 
 CONFIG_DIR = Path(__file__).parent / "configs"
 PRECISIONS = ("fp32", "bf16", "auto")
 INIT_DEMO = "demo"
 """`init = "demo"` starts from the demo weights bundled with the package (fine-tuning them)."""
+RUNS_DIR = Path("runs")
+"""Where a run's folder is made (runs/NAME) when the command line names none."""
+MAX_NAME_CHARS = 128
+"""A run's name is one folder name of at most this many characters (no separator, no leading '.'), so that
+runs/NAME stays inside runs/."""
+MAX_CONFIG_BYTES = 256 * 1024
+"""A configuration file is read only up to this size (the bundled ones are under 2 kB)."""
 
 
 class ConfigError(ValueError):
@@ -109,17 +117,47 @@ def find_config(name_or_path: str) -> Path:
 def load_config(name_or_path: str, overrides: dict[str, Any] | None = None) -> TrainConfig:
     """Read and check a configuration; `overrides` replace top-level fields (e.g. from the command line)."""
     path = find_config(name_or_path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    raw = _read_toml(path)
     raw.setdefault("name", path.stem)
     raw.update({key: value for key, value in (overrides or {}).items() if value is not None})
     return config_from_dict(raw, path)
 
 
+def _read_toml(path: Path) -> dict[str, Any]:
+    """The TOML document of a configuration file, refused when too large or nested too deeply to parse."""
+    with path.open("rb") as file:
+        data = file.read(MAX_CONFIG_BYTES + 1)
+    if len(data) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{path}: larger than the {MAX_CONFIG_BYTES // 1024} KiB a training configuration may be")
+    try:
+        return tomllib.loads(data.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path}: not valid TOML ({error})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML (arrays or tables nested too deeply)") from None
+
+
+def run_folder(config: TrainConfig, output: str | Path | None = None) -> Path:
+    """The folder a run writes into: `output` when the command line gives one, else runs/NAME (inside runs/)."""
+    if output:
+        return Path(output)
+    problem = _name_problem(config.name)
+    if problem:
+        raise ConfigError(f"the training configuration's {problem}")
+    return RUNS_DIR / config.name
+
+
 def config_from_dict(raw: dict[str, Any], path: Path | str = "<config>") -> TrainConfig:
     """A checked `TrainConfig` from plain values; `path` names the source in errors."""
+    try:
+        config = _build_config(raw, path)
+        _check(config, path)
+    except TypeError as error:  # a hostile file's value of the wrong kind where a table, list or number belongs
+        raise ConfigError(f"{path}: a field has a value of the wrong kind ({error})") from None
+    return config
+
+
+def _build_config(raw: dict[str, Any], path: Path | str) -> TrainConfig:
     known = {item.name: item for item in fields(TrainConfig)}
     unknown = [key for key in raw if key not in known]
     if unknown:
@@ -134,10 +172,8 @@ def config_from_dict(raw: dict[str, Any], path: Path | str = "<config>") -> Trai
         default = known[key].default
         if isinstance(default, (int, float)) and not isinstance(default, bool) and not _is_number(value, default):
             kind = "an integer" if isinstance(default, int) else "a number"
-            raise ConfigError(f"{path}: {key} must be {kind}, got {value!r}")
-    config = TrainConfig(**values)
-    _check(config, path)
-    return config
+            raise ConfigError(f"{path}: {key} must be {kind}, got {reprlib.repr(value)}")
+    return TrainConfig(**values)
 
 
 def _is_number(value: Any, default: Any) -> bool:
@@ -156,22 +192,33 @@ def _dataset(entry: Any, path: Path | str, key: str) -> DatasetConfig:
     if unknown:
         raise ConfigError(f"{path}: [[{key}]] has unknown fields {', '.join(unknown)}")
     if entry.get("kind") not in DATASET_KINDS:
-        raise ConfigError(f"{path}: [[{key}]] kind must be one of {', '.join(DATASET_KINDS)}, got {entry.get('kind')!r}")
+        raise ConfigError(f"{path}: [[{key}]] kind must be one of {', '.join(DATASET_KINDS)}, "
+                          f"got {reprlib.repr(entry.get('kind'))}")
     return DatasetConfig(**entry)
 
 
+def _name_problem(name: Any) -> str | None:
+    """Why `name` cannot be the run folder's name inside runs/, or None."""
+    if (isinstance(name, str) and 0 < len(name) <= MAX_NAME_CHARS and name.isprintable()
+            and not name.startswith(".") and "/" not in name and "\\" not in name):
+        return None
+    return (f"name {reprlib.repr(name)} is not one folder name (1 to {MAX_NAME_CHARS} printable characters, no '/' "
+            f"or '\\', not starting with '.'): the run folder must lie inside {RUNS_DIR}/")
+
+
 def _check(config: TrainConfig, path: Path | str) -> None:
-    problems = []
+    name_problem = _name_problem(config.name)
+    problems = [name_problem] if name_problem else []
     if config.variant not in VARIANTS:
         problems.append(f"variant must be one of {', '.join(VARIANTS)}")
     try:
         resolve_heads(config.heads)
-        check_input_size(*config.size)
+        _check_size(config.size)
+        check_embed_dim(config.embed_dim)
     except ValueError as error:
         problems.append(str(error))
-    for key in ("batch_size", "embed_dim"):
-        if getattr(config, key) < 1:
-            problems.append(f"{key} must be at least 1")
+    if config.batch_size < 1:
+        problems.append("batch_size must be at least 1")
     if config.epochs < 1 and config.iterations < 1:
         problems.append("epochs or iterations must be at least 1")
     if not config.lr > 0 or config.weight_decay < 0 or config.eps <= 0:
@@ -193,9 +240,17 @@ def _check(config: TrainConfig, path: Path | str) -> None:
         raise ConfigError(f"{path}: {'; '.join(problems)}")
 
 
+def _check_size(size: tuple[Any, ...]) -> None:
+    if len(size) != 2 or not all(isinstance(side, int) and not isinstance(side, bool) for side in size):
+        raise ValueError(f"size must be one side or [height, width] in pixels, got {reprlib.repr(size)}")
+    check_input_size(*size)
+
+
 def _dataset_problems(entry: DatasetConfig, role: str) -> list[str]:
     if entry.kind == "synthetic":
         problems = [] if entry.walks >= 1 and entry.scenes else ["synthetic needs scenes and walks"]
+        root_problem = _cache_root_problem(entry)
+        problems += [root_problem] if root_problem else []
         if role == "train" and entry.first_seed + entry.walks > HELD_OUT_SEED:
             problems.append(f"synthetic training seeds must stay below {HELD_OUT_SEED} (held out for evaluation)")
         return problems
@@ -203,3 +258,14 @@ def _dataset_problems(entry: DatasetConfig, role: str) -> list[str]:
     if entry.split not in splits:
         return [f"{entry.kind} split must be one of {', '.join(splits)}"]
     return [] if entry.root else [f"{entry.kind} needs a root folder"]
+
+
+def _cache_root_problem(entry: DatasetConfig) -> str | None:
+    """A synthetic cache is rendered into a root that holds none yet: only inside the working folder."""
+    root = Path(entry.root)
+    if not entry.root or not entry.cache or (root / MANIFEST).is_file():
+        return None
+    if root.is_absolute() or ".." in root.parts:
+        return (f"synthetic root {reprlib.repr(entry.root)} holds no cache, and a new one is rendered only inside "
+                f"the working folder (a relative path without '..'); leave root out to cache it in the run folder")
+    return None

@@ -28,6 +28,7 @@ from torch.utils.data import ConcatDataset, DataLoader, Dataset, DistributedSamp
 from tqdm import tqdm
 
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
+from t4t_ar.model.checkpoint import check_state_fits, read_checkpoint
 from t4t_ar.cpu import has_fast_bf16
 from t4t_ar.model.trans4trans import Trans4Trans
 from t4t_ar.model.weights import DEMO_WEIGHTS, file_sha256
@@ -44,6 +45,9 @@ from t4t_ar.train.evaluate import evaluate, summarise
 from t4t_ar.train.synthetic_data import MANIFEST, plan_views, read_manifest, write_cache
 
 STATE_FORMAT = "t4t-ar training state"
+STATE_FIELDS = {"iteration": int, "config": dict, "model": dict, "optimizer": dict, "log": list, "metrics": dict,
+                "rng": torch.Tensor}
+"""What `last.pt` holds besides its format, and of which kind."""
 LOG_FIELDS = ("iteration", "epoch", "lr", "loss", "loss_transparent", "loss_general", "images_per_s", "elapsed_s",
               "val_mIoU_transparent", "val_mIoU_general")
 
@@ -412,17 +416,32 @@ class _Run:
         path = self.output / "last.pt"
         if not path.is_file():
             raise TrainingError(f"{path}: nothing to resume from (no training state in {self.output})")
-        state = torch.load(path, map_location=self.device, weights_only=True)
+        state = read_checkpoint(path)  # the archive caps and weights_only of every checkpoint
         if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
             raise TrainingError(f"{path}: not a t4t-ar training state")
+        _check_state_fields(state, path)
         saved = config_from_dict(state["config"], path)
         if (saved.variant, saved.heads, saved.embed_dim) != (self.config.variant, self.config.heads,
                                                              self.config.embed_dim):
             raise TrainingError(f"{path}: was trained as {saved.variant} {saved.heads}, not as this config's model")
+        check_state_fits(self.model, state["model"], path, "model of this config")
         self.model.load_state_dict(state["model"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        try:
+            self.optimizer.load_state_dict(state["optimizer"])
+            torch.set_rng_state(state["rng"])
+        except (ValueError, KeyError, TypeError, RuntimeError) as error:
+            reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
+            raise TrainingError(f"{path}: its optimizer or random state does not fit this run ({reason})") from None
         self.iteration, self.log, self.metrics = state["iteration"], list(state["log"]), dict(state["metrics"])
-        torch.set_rng_state(state["rng"].cpu())
+
+
+def _check_state_fields(state: dict[str, Any], path: Path) -> None:
+    """Refuse a training state without the fields `_restore` reads, or with fields of the wrong kind."""
+    wrong = [name for name, kind in STATE_FIELDS.items()
+             if not isinstance(state.get(name), kind) or isinstance(state.get(name), bool)]
+    if wrong:
+        raise TrainingError(f"{path}: not a usable t4t-ar training state ({', '.join(wrong)} missing or of the "
+                            f"wrong kind)")
 
 
 def _init_class_weights(meta: dict[str, Any], heads: tuple[str, ...], init: str) -> dict[str, torch.Tensor]:
