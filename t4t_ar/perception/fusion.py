@@ -79,7 +79,7 @@ class _Grid:
     pixel: np.ndarray
 
 
-@functools.lru_cache(maxsize=8)
+@functools.lru_cache(maxsize=4)  # per camera and stride: a new calibration every frame must not grow it
 def _grid(intrinsics: CameraIntrinsics, stride: int) -> _Grid:
     columns = np.arange(0, intrinsics.width, stride)
     rows = np.arange(0, intrinsics.height, stride)

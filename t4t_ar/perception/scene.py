@@ -8,6 +8,7 @@ solid surface in 3D.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import cv2
@@ -109,6 +110,9 @@ OBJECT_CLASSES: dict[str, tuple[str, ...]] = {
     "general": OVERLAY_GROUPS["obstacles"] + ("door",),
 }
 """The classes step 4 of Algorithm 1 may announce: transparent things and general objects."""
+RAY_CACHE_SIZE = 4
+"""Cameras whose rays are kept, latest used first: a walk has one, and a recording with a new calibration every
+frame must not grow the cache (each 640x480 camera is 4 MB of rays)."""
 
 
 @dataclass(frozen=True)
@@ -144,7 +148,7 @@ class SceneAnalyser:
     """
 
     def __init__(self) -> None:
-        self._rays: dict[CameraIntrinsics, _Rays] = {}
+        self._rays: OrderedDict[CameraIntrinsics, _Rays] = OrderedDict()
 
     def analyse(self, frame: RGBDFrame, segmentation: Segmentation) -> SceneAnalysis:
         """The scene analysis of one frame."""
@@ -171,10 +175,14 @@ class SceneAnalyser:
         )
 
     def _ray_grid(self, intrinsics: CameraIntrinsics) -> _Rays:
-        """The camera's rays, cached per camera."""
-        if intrinsics not in self._rays:
-            self._rays[intrinsics] = _Rays.of(intrinsics)
-        return self._rays[intrinsics]
+        """The camera's rays, from a cache of the RAY_CACHE_SIZE cameras used last."""
+        rays = self._rays.pop(intrinsics, None)
+        if rays is None:
+            rays = _Rays.of(intrinsics)
+        self._rays[intrinsics] = rays
+        if len(self._rays) > RAY_CACHE_SIZE:
+            self._rays.popitem(last=False)
+        return rays
 
 
 @dataclass(frozen=True)

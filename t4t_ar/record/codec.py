@@ -14,6 +14,7 @@ from google.protobuf.message import Message
 from google.protobuf.timestamp_pb2 import Timestamp
 
 from t4t_ar.frames import CameraIntrinsics, FrameError, Pose, RGBDFrame
+from t4t_ar.image_header import MAX_IMAGE_PIXELS, ImageHeaderError, checked_size
 from t4t_ar.record.errors import RecordingError
 from t4t_ar.record.schema import (
     CALIBRATION_TOPIC, CAMERA_FRAME_ID, DEPTH_ENCODING, DEPTH_TOPIC, DEPTH_UNITS_PER_METRE, DISTORTION_MODEL,
@@ -91,23 +92,35 @@ def encode_pose(pose: Pose, stamp: Timestamp) -> FrameTransform:
 
 def decode_frame(messages: Mapping[str, Message], calibration: CameraCalibration, timestamp_ns: int) -> RGBDFrame:
     """The frame made of one time's messages (topic -> message); `calibration` is the one in force then."""
-    rgb = decode_rgb(messages[RGB_TOPIC])
+    intrinsics = decode_calibration(calibration)
+    rgb = decode_rgb(messages[RGB_TOPIC], (intrinsics.width, intrinsics.height))
     depth = decode_depth(messages[DEPTH_TOPIC])
     transform = messages.get(TF_TOPIC)
     labels = {head: decode_labels(message) for topic, message in messages.items()
               if (head := label_head(topic)) is not None}
     try:
-        return RGBDFrame(rgb=rgb, depth=depth, intrinsics=decode_calibration(calibration), timestamp_ns=timestamp_ns,
+        return RGBDFrame(rgb=rgb, depth=depth, intrinsics=intrinsics, timestamp_ns=timestamp_ns,
                          pose=None if transform is None else decode_pose(transform), labels=labels)
     except FrameError as error:
         raise RecordingError(f"the frame at {timestamp_ns} ns is malformed: {error}") from None
 
 
-def decode_rgb(message: CompressedImage) -> np.ndarray:
-    """The RGB uint8 image of a CompressedImage."""
-    bgr = cv2.imdecode(np.frombuffer(message.data, dtype=np.uint8), cv2.IMREAD_COLOR)
+def decode_rgb(message: CompressedImage, size: tuple[int, int] | None = None, what: str = "colour image") -> np.ndarray:
+    """The RGB uint8 image of a PNG or JPEG CompressedImage, decoded only when its header is readable, within
+    MAX_IMAGE_PIXELS and, given `size` (width, height, the calibration's), of that size."""
+    named = f"the {what} ({message.format or 'no format given'})"
+    try:
+        width, height = checked_size(message.data, named)
+    except ImageHeaderError as error:
+        raise RecordingError(str(error)) from None
+    if size is not None and (width, height) != tuple(size):
+        raise RecordingError(f"{named} is {width}x{height} but the camera calibration is {size[0]}x{size[1]}")
+    try:
+        bgr = cv2.imdecode(np.frombuffer(message.data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    except cv2.error:
+        bgr = None
     if bgr is None:
-        raise RecordingError(f"a {message.format or 'compressed'} colour image could not be decoded")
+        raise RecordingError(f"{named} could not be decoded")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
 
@@ -151,9 +164,15 @@ def decode_pose(message: FrameTransform) -> Pose:
 
 
 def _pixels(message: RawImage, dtype: str) -> np.ndarray:
-    """The HxW pixels of a single-channel RawImage, honouring its row step."""
+    """The HxW pixels of a single-channel RawImage, honouring its row step; its size is checked against its data and
+    MAX_IMAGE_PIXELS before any pixel is copied."""
     item = np.dtype(dtype).itemsize
     step = message.step or message.width * item
+    if message.width * message.height > MAX_IMAGE_PIXELS:
+        raise RecordingError(f"a {message.width}x{message.height} {message.encoding} image is more than the "
+                             f"{MAX_IMAGE_PIXELS} pixels an image may have")
+    if not message.data:
+        raise RecordingError(f"a {message.width}x{message.height} {message.encoding} image is empty")
     too_few = len(message.data) < step * message.height
     if message.width == 0 or message.height == 0 or step < message.width * item or too_few:
         raise RecordingError(

@@ -35,13 +35,20 @@ def wearer_views(reader: RecordingReader, renderer: OverlayRenderer) -> Iterator
         while pending is not None and pending[1] < time_ns:
             pending = next(overlays, None)
         if pending is not None and pending[1] == time_ns:
-            yield decode_rgb(pending[2])  # the recorded overlay: the frame itself need not be read
+            yield _overlay(reader, pending[2])  # the recorded overlay: the frame itself need not be read
             continue
         frame = reader.frame(index)
         if frame.labels:
             yield renderer.render(frame.rgb, frame.labels, frame.depth)
         else:
             yield frame.rgb
+
+
+def _overlay(reader: RecordingReader, message) -> np.ndarray:
+    try:
+        return decode_rgb(message, what="overlay")
+    except RecordingError as error:
+        raise RecordingError(f"{reader.path}: {error}") from None
 
 
 def write_png_frames(pictures: Iterator[np.ndarray], folder: Path) -> int:

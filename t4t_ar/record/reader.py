@@ -18,13 +18,15 @@ from t4t_ar.record.codec import decode_frame
 from t4t_ar.record.errors import RecordingError
 from t4t_ar.record.index import Block, RecordingIndex
 from t4t_ar.record.info import RecordingInfo, describe
-from t4t_ar.record.records import MAGIC, DamagedRecord, read_block_records
+from t4t_ar.record.records import MAGIC, MAX_CHUNK_BYTES, DamagedRecord, read_block_records
 from t4t_ar.record.scan import UnreadableHeader, scan
 from t4t_ar.record.schema import CALIBRATION_TOPIC, DEPTH_TOPIC, FRAME_TOPICS, RGB_TOPIC
 from t4t_ar.record.summary import NoSummary, index_from_summary
 
 _FRAME_TOPIC_NAMES = {topic.name for topic in FRAME_TOPICS}
 _CACHED_BLOCKS = 4
+_CACHED_BYTES = MAX_CHUNK_BYTES
+"""The cache keeps at most 4 blocks and, beyond the newest, at most this many bytes of messages."""
 
 
 class RecordingReader:
@@ -41,6 +43,7 @@ class RecordingReader:
             raise
         self._decoders: dict[int, Callable[[bytes], Any]] = {}
         self._cache: OrderedDict[int, list[Message]] = OrderedDict()
+        self._cache_bytes: dict[int, int] = {}
         self._at_time = self._index.blocks_by_time(_FRAME_TOPIC_NAMES)
         depth_times = set(self._index.times(DEPTH_TOPIC))
         rgb_times = sorted(set(self._index.times(RGB_TOPIC)))
@@ -134,8 +137,11 @@ class RecordingReader:
             raise RecordingError(f"{self.path}: {error}") from None
         messages = [r for r in records if isinstance(r, Message) and r.channel_id in self._index.channels]
         self._cache[block.offset] = messages
-        if len(self._cache) > _CACHED_BLOCKS:
-            self._cache.popitem(last=False)
+        self._cache_bytes[block.offset] = sum(len(message.data) for message in messages)
+        while len(self._cache) > 1 and (len(self._cache) > _CACHED_BLOCKS
+                                        or sum(self._cache_bytes.values()) > _CACHED_BYTES):
+            oldest, _ = self._cache.popitem(last=False)
+            del self._cache_bytes[oldest]
         return messages
 
     def _decode(self, message: Message) -> Any:

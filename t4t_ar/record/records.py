@@ -1,20 +1,31 @@
-"""Reading single MCAP records at known offsets, with truncation and damage told apart from a bug."""
+"""Reading single MCAP records at known offsets, with truncation and damage told apart from a bug.
+
+Nothing here allocates what a file merely claims. A record is read only when it lies inside the file and holds at
+most MAX_CHUNK_BYTES, and a chunk is inflated as a stream, never past MAX_CHUNK_BYTES nor past the size it
+declares: a 156 kB chunk that would inflate to 1.5 GB is refused as damaged, as a chunk failing its CRC is.
+"""
 
 from __future__ import annotations
 
 import struct
+import zlib
 from io import BytesIO
 from typing import BinaryIO
 
+import lz4.frame
+import zstandard
 from mcap import records
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import Chunk, McapRecord, Message, MessageIndex
-from mcap.stream_reader import breakup_chunk
 
 MAGIC = b"\x89MCAP0\r\n"
 PREFIX_SIZE = 9
 """Every record starts with a 1-byte opcode and an 8-byte little-endian length."""
+MAX_CHUNK_BYTES = 256 * 1024 * 1024
+"""The most a chunk may inflate to, and the most a record may hold: 256 MiB. The writer's chunks are a frame each,
+a few MB; a chunk that declares or inflates to more is refused as damaged."""
+CAP_TEXT = f"{MAX_CHUNK_BYTES // 2**20} MiB"
 FIRST_USER_OPCODE = 0x80
 """Opcodes from 0x80 up are the MCAP spec's user-defined records, which a reader skips."""
 KNOWN_OPCODES = frozenset(int(opcode) for opcode in Opcode)
@@ -32,8 +43,19 @@ def opcode_name(opcode: int) -> str:
         return "unknown record"
 
 
+def describe_bytes(count: int) -> str:
+    """'512 bytes', '12.0 kB', '2.3 MB'."""
+    if count < 1000:
+        return f"{count} bytes" if count != 1 else "1 byte"
+    if count < 1_000_000:
+        return f"{count / 1000:.1f} kB"
+    return f"{count / 1_000_000:.1f} MB"
+
+
 def read_prefix(stream: BinaryIO, offset: int, size: int) -> tuple[int, int]:
     """The opcode and body length of the record at `offset`; DamagedRecord if it runs past `size` bytes."""
+    if offset + PREFIX_SIZE > size:
+        raise DamagedRecord(f"a partial record at offset {offset}")
     stream.seek(offset)
     prefix = stream.read(PREFIX_SIZE)
     if len(prefix) < PREFIX_SIZE:
@@ -47,11 +69,19 @@ def read_prefix(stream: BinaryIO, offset: int, size: int) -> tuple[int, int]:
 
 
 def read_body(stream: BinaryIO, offset: int, size: int, expected: Opcode | None = None) -> tuple[int, bytes]:
-    """The opcode and body of the complete record at `offset`."""
+    """The opcode and body of the complete record at `offset`, of at most MAX_CHUNK_BYTES."""
     opcode, length = read_prefix(stream, offset, size)
     if expected is not None and opcode != expected:
         raise DamagedRecord(f"expected a {opcode_name(expected)} at offset {offset}, found a {opcode_name(opcode)}")
+    check_length(opcode, length, offset)
     return opcode, stream.read(length)
+
+
+def check_length(opcode: int, length: int, offset: int) -> None:
+    """DamagedRecord for a record of more than MAX_CHUNK_BYTES, before it is read."""
+    if length > MAX_CHUNK_BYTES:
+        raise DamagedRecord(f"a {opcode_name(opcode)} of {describe_bytes(length)} at offset {offset}, "
+                            f"more than the {CAP_TEXT} a record may hold")
 
 
 def parse(opcode: int, body: bytes, offset: int) -> McapRecord:
@@ -66,11 +96,60 @@ def parse(opcode: int, body: bytes, offset: int) -> McapRecord:
 
 
 def chunk_records(chunk: Chunk, offset: int) -> list[McapRecord]:
-    """The schemas, channels and messages of a chunk, after checking its CRC."""
+    """The schemas, channels and messages of a chunk, inflated within its declared size and MAX_CHUNK_BYTES, after
+    checking its CRC."""
     try:
-        return breakup_chunk(chunk, validate_crc=True)
-    except Exception as error:  # CRC, zstd, lz4 and struct failures all mean the chunk is damaged
-        raise DamagedRecord(f"a damaged chunk at offset {offset} ({error or type(error).__name__})")
+        data = inflate(chunk)
+        if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+            raise DamagedRecord("its records fail their CRC")
+        return _chunk_contents(data)
+    except Exception as error:  # bounds, CRC, zstd, lz4 and struct failures all mean the chunk is damaged
+        raise DamagedRecord(f"a damaged chunk at offset {offset} ({error or type(error).__name__})") from None
+
+
+def inflate(chunk: Chunk) -> bytes:
+    """The chunk's records, uncompressed; DamagedRecord when it declares more than MAX_CHUNK_BYTES or inflates to
+    more than it declares, found before more than that is inflated."""
+    declared = chunk.uncompressed_size
+    if declared > MAX_CHUNK_BYTES:
+        raise DamagedRecord(f"it declares {describe_bytes(declared)} uncompressed, more than the {CAP_TEXT} "
+                            "a chunk may inflate to")
+    if chunk.compression == "":
+        data = chunk.data
+    elif chunk.compression == "zstd":
+        # A stream reader, unlike zstandard.decompress, never sizes its output by the frame header's claim.
+        with zstandard.ZstdDecompressor().stream_reader(chunk.data, read_across_frames=True) as reader:
+            data = reader.read(declared + 1)
+    elif chunk.compression == "lz4":
+        data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=declared + 1)
+    else:
+        raise DamagedRecord(f"it is compressed with {chunk.compression!r}, which is neither zstd nor lz4")
+    if len(data) > declared:
+        raise DamagedRecord(f"it inflates to more than the {declared} bytes it declares")
+    return data
+
+
+def _chunk_contents(data: bytes) -> list[McapRecord]:
+    """The schemas, channels and messages among a chunk's inflated records; each must lie inside the chunk."""
+    buffer = BytesIO(data)
+    stream = ReadDataStream(buffer)
+    found: list[McapRecord] = []
+    at = 0
+    while at < len(data):
+        if at + PREFIX_SIZE > len(data):
+            raise DamagedRecord(f"a partial record at byte {at} of its {len(data)}")
+        opcode, length = struct.unpack_from("<BQ", data, at)
+        end = at + PREFIX_SIZE + length
+        if end > len(data):
+            raise DamagedRecord(f"a {opcode_name(opcode)} at byte {at} runs past its end")
+        if opcode in _CHUNK_RECORD_TYPES:
+            buffer.seek(at + PREFIX_SIZE)
+            found.append(Message.read(stream, length) if opcode == Opcode.MESSAGE
+                         else _CHUNK_RECORD_TYPES[opcode].read(stream))
+            if buffer.tell() > end:
+                raise DamagedRecord(f"a {opcode_name(opcode)} at byte {at} runs past its own length")
+        at = end
+    return found
 
 
 def read_block_records(stream: BinaryIO, offset: int, is_chunk: bool, size: int) -> list[McapRecord]:
@@ -80,8 +159,12 @@ def read_block_records(stream: BinaryIO, offset: int, is_chunk: bool, size: int)
     return chunk_records(record, offset) if is_chunk else [record]
 
 
-def read_message_indexes(stream: BinaryIO, offset: int, length: int) -> list[MessageIndex]:
-    """The message index records in the `length` bytes at `offset`."""
+def read_message_indexes(stream: BinaryIO, offset: int, length: int, end: int) -> list[MessageIndex]:
+    """The message index records in the `length` bytes at `offset`, which must lie before `end`."""
+    if offset + length > end:
+        raise DamagedRecord(f"message indexes of {length} bytes at offset {offset} run past the end of the data "
+                            f"section, at offset {end}")
+    check_length(Opcode.MESSAGE_INDEX, length, offset)
     stream.seek(offset)
     data = stream.read(length)
     if len(data) < length:
@@ -105,3 +188,4 @@ _RECORD_TYPES = {
     Opcode.METADATA: records.Metadata, Opcode.METADATA_INDEX: records.MetadataIndex,
     Opcode.SUMMARY_OFFSET: records.SummaryOffset, Opcode.DATA_END: records.DataEnd,
 }
+_CHUNK_RECORD_TYPES = {Opcode.SCHEMA: records.Schema, Opcode.CHANNEL: records.Channel, Opcode.MESSAGE: Message}

@@ -10,7 +10,8 @@ from mcap.records import Channel, Chunk, McapRecord, Message, Metadata, Schema
 
 from t4t_ar.record.index import Block, RecordingIndex
 from t4t_ar.record.records import (
-    KNOWN_OPCODES, MAGIC, PREFIX_SIZE, DamagedRecord, chunk_records, opcode_name, parse, read_prefix,
+    KNOWN_OPCODES, MAGIC, PREFIX_SIZE, DamagedRecord, check_length, chunk_records, describe_bytes, opcode_name, parse,
+    read_prefix,
 )
 from t4t_ar.record.schema import METADATA_NAME
 
@@ -56,20 +57,12 @@ def scan(stream: BinaryIO, size: int, why: str) -> RecordingIndex:
                           metadata=found.metadata, recovered=True, lost=_lost(found, why, ended))
 
 
-def describe_bytes(count: int) -> str:
-    """'512 bytes', '12.0 kB', '2.3 MB'."""
-    if count < 1000:
-        return f"{count} bytes" if count != 1 else "1 byte"
-    if count < 1_000_000:
-        return f"{count / 1000:.1f} kB"
-    return f"{count / 1_000_000:.1f} MB"
-
-
 def _check_header(stream: BinaryIO, offset: int, size: int) -> None:
     try:
         opcode, length = read_prefix(stream, offset, size)
         if opcode != Opcode.HEADER:
             raise DamagedRecord(f"a {opcode_name(opcode)} where the header should be")
+        check_length(opcode, length, offset)
         parse(opcode, stream.read(length), offset)
     except DamagedRecord as error:
         raise UnreadableHeader(str(error)) from None
@@ -80,6 +73,7 @@ def _take(found: _Scan, stream: BinaryIO, opcode: int, length: int, offset: int)
     if opcode in _SKIPPED or opcode not in KNOWN_OPCODES or opcode == Opcode.HEADER:
         return
     try:
+        check_length(opcode, length, offset)
         record = parse(opcode, stream.read(length), offset)
         records = chunk_records(record, offset) if isinstance(record, Chunk) else [record]
     except DamagedRecord as error:

@@ -1,44 +1,97 @@
-"""The index of an intact recording, from its footer, summary and per-chunk message indexes."""
+"""The index of an intact recording, from its footer, summary and per-chunk message indexes.
+
+The summary is read record by record within its own bytes, and every offset and length in it is checked against
+the file before it is used to seek or read, so a damaged or hostile summary means a scan, never a huge allocation.
+"""
 
 from __future__ import annotations
 
 import struct
 import zlib
+from dataclasses import dataclass, field
 from typing import BinaryIO
 
 from mcap.opcode import Opcode
-from mcap.reader import SeekingReader
-from mcap.records import ChunkIndex, Footer, Message, MessageIndex
+from mcap.records import Channel, ChunkIndex, Footer, Message, MessageIndex, Metadata, MetadataIndex, Schema, Statistics
 
 from t4t_ar.record.index import Block, RecordingIndex
-from t4t_ar.record.records import MAGIC, PREFIX_SIZE, DamagedRecord, read_block_records, read_message_indexes
+from t4t_ar.record.records import (
+    CAP_TEXT, MAGIC, MAX_CHUNK_BYTES, PREFIX_SIZE, DamagedRecord, describe_bytes, parse, read_block_records, read_body,
+    read_message_indexes, read_prefix,
+)
 from t4t_ar.record.schema import METADATA_NAME
 
 FOOTER_SIZE = PREFIX_SIZE + 8 + 8 + 4
+_SUMMARY_RECORDS = {Opcode.SCHEMA, Opcode.CHANNEL, Opcode.CHUNK_INDEX, Opcode.STATISTICS, Opcode.METADATA_INDEX}
 
 
 class NoSummary(Exception):
     """The file has no usable summary (missing, cut off or damaged); the message says which."""
 
 
+@dataclass
+class _Summary:
+    """The records of a summary section that the index is made of."""
+
+    schemas: dict[int, Schema] = field(default_factory=dict)
+    channels: dict[int, Channel] = field(default_factory=dict)
+    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
+    metadata_indexes: list[MetadataIndex] = field(default_factory=list)
+    statistics: Statistics | None = None
+
+
 def index_from_summary(stream: BinaryIO, size: int) -> RecordingIndex:
     """The index of a file whose footer and summary are intact; NoSummary otherwise."""
     footer = _footer(stream, size)
+    summary_end = size - len(MAGIC) - FOOTER_SIZE
+    if summary_end - footer.summary_start > MAX_CHUNK_BYTES:
+        raise NoSummary(f"its summary of {describe_bytes(summary_end - footer.summary_start)} is more than the "
+                        f"{CAP_TEXT} a summary may hold")
     _check_summary_crc(stream, size, footer)
     try:
-        stream.seek(0)
-        reader = SeekingReader(stream)
-        summary = reader.get_summary()
-        metadata = [record for record in reader.iter_metadata() if record.name == METADATA_NAME]
-    except Exception as error:  # any parse failure of the summary means it cannot be trusted
-        raise NoSummary(f"its summary is unreadable: {error or type(error).__name__}") from None
-    if summary is None:
-        raise NoSummary("it has no summary")
+        summary = _read_summary(stream, footer.summary_start, summary_end)
+        metadata = _metadata(stream, summary.metadata_indexes, footer.summary_start)
+    except DamagedRecord as error:
+        raise NoSummary(f"its summary is unreadable: {error}") from None
     if not summary.chunk_indexes and (summary.statistics is None or summary.statistics.message_count):
         raise NoSummary("its summary has no chunk index")
     blocks = [_block(stream, index, footer.summary_start) for index in summary.chunk_indexes]
-    return RecordingIndex(schemas=dict(summary.schemas), channels=dict(summary.channels), blocks=blocks,
-                          metadata=dict(metadata[0].metadata) if metadata else {})
+    return RecordingIndex(schemas=summary.schemas, channels=summary.channels, blocks=blocks, metadata=metadata)
+
+
+def _read_summary(stream: BinaryIO, start: int, end: int) -> _Summary:
+    """The schemas, channels, chunk indexes, metadata indexes and statistics between `start` and `end`."""
+    summary, offset = _Summary(), start
+    while offset < end:
+        opcode, length = read_prefix(stream, offset, end)
+        if opcode in _SUMMARY_RECORDS:
+            record = parse(opcode, stream.read(length), offset)
+            if isinstance(record, Schema):
+                summary.schemas[record.id] = record
+            elif isinstance(record, Channel):
+                summary.channels[record.id] = record
+            elif isinstance(record, ChunkIndex):
+                summary.chunk_indexes.append(record)
+            elif isinstance(record, MetadataIndex):
+                summary.metadata_indexes.append(record)
+            else:
+                summary.statistics = record
+        offset += PREFIX_SIZE + length
+    return summary
+
+
+def _metadata(stream: BinaryIO, indexes: list[MetadataIndex], data_end: int) -> dict[str, str]:
+    """The t4t_ar metadata record's key-value pairs, from where its index says it is in the data section."""
+    for index in indexes:
+        if index.name != METADATA_NAME:
+            continue
+        if not len(MAGIC) <= index.offset < data_end:
+            raise DamagedRecord(f"a metadata index points outside the data section, at offset {index.offset}")
+        opcode, body = read_body(stream, index.offset, data_end, Opcode.METADATA)
+        record = parse(opcode, body, index.offset)
+        if isinstance(record, Metadata) and record.name == METADATA_NAME:
+            return dict(record.metadata)
+    return {}
 
 
 def _footer(stream: BinaryIO, size: int) -> Footer:
@@ -71,6 +124,9 @@ def _check_summary_crc(stream: BinaryIO, size: int, footer: Footer) -> None:
 def _block(stream: BinaryIO, index: ChunkIndex, data_end: int) -> Block:
     if not len(MAGIC) <= index.chunk_start_offset < index.chunk_start_offset + index.chunk_length <= data_end:
         raise NoSummary(f"a chunk index points outside the data section, at offset {index.chunk_start_offset}")
+    if index.uncompressed_size > MAX_CHUNK_BYTES:
+        raise NoSummary(f"a chunk index declares {describe_bytes(index.uncompressed_size)} uncompressed for the chunk "
+                        f"at offset {index.chunk_start_offset}")
     try:
         return Block(index.chunk_start_offset, index.chunk_length, True, _chunk_times(stream, index, data_end))
     except DamagedRecord as error:
@@ -81,7 +137,7 @@ def _chunk_times(stream: BinaryIO, index: ChunkIndex, data_end: int) -> dict[int
     """Log times by channel, from the chunk's message indexes, or from the chunk itself when it has none."""
     if index.message_index_length and index.message_index_offsets:
         start = min(index.message_index_offsets.values())
-        indexes: list[MessageIndex] = read_message_indexes(stream, start, index.message_index_length)
+        indexes: list[MessageIndex] = read_message_indexes(stream, start, index.message_index_length, data_end)
         return {record.channel_id: tuple(t for t, _ in record.records) for record in indexes}
     times: dict[int, list[int]] = {}
     for record in read_block_records(stream, index.chunk_start_offset, True, data_end):

@@ -22,6 +22,8 @@ from t4t_ar.render.palette import Palette
 
 HATCH_PERIOD = 12
 """Pixels between diagonal stripes at 640 wide."""
+CACHED_SIZES = 4
+"""Image sizes whose hatching and fill pictures are kept (one a camera, and there is usually one)."""
 LABEL_GRID = 8
 """Labels are placed on a map this many times smaller than the image, which is cheap and steady enough."""
 MIN_LABEL_AREA = 0.01
@@ -167,11 +169,13 @@ class OverlayRenderer:
     def _constant(self, colour: tuple[int, int, int], shape: tuple[int, ...]) -> np.ndarray:
         key = (colour, shape)
         if key not in self._constants:
+            _keep_few(self._constants)
             self._constants[key] = np.full(shape, colour, np.uint8)
         return self._constants[key]
 
     def _stripe_mask(self, shape: tuple[int, int]) -> np.ndarray:
         if shape not in self._stripes:
+            _keep_few(self._stripes)
             period = max(6, round(HATCH_PERIOD * shape[1] / 640))
             y, x = np.ogrid[: shape[0], : shape[1]]
             self._stripes[shape] = ((x + y) % period) < max(2, period // 4)
@@ -236,3 +240,9 @@ def _text_box(picture: np.ndarray, text: str, centre: tuple[int, int], scale: fl
     y = int(np.clip(centre[1] + height // 2, height + pad, max(height + pad, picture.shape[0] - baseline - pad)))
     cv2.rectangle(picture, (x - pad, y - height - pad), (x + width + pad, y + baseline + pad), (0, 0, 0), cv2.FILLED)
     cv2.putText(picture, text, (x, y), FONT, scale, (255, 255, 255), thickness, cv2.LINE_AA)
+
+
+def _keep_few(cache: dict) -> None:
+    """Makes room in a cache keyed by image size: a recording whose frames change size must not grow it."""
+    while len(cache) >= CACHED_SIZES:
+        cache.pop(next(iter(cache)))

@@ -10,11 +10,16 @@ Plain: color/*.png|jpg and depth/*.png (16-bit) paired by file stem, intrinsics.
 width, height and optionally depth_scale (units a metre, default 1000) and fps (default 30); optional
 labels/transparent/*.png and labels/general/*.png (8-bit class indices) by the same stems. A plain folder
 without depth/ is RGB-only: its frames have no depth measurement (all 0) and `has_depth` is False.
+
+What a folder says is checked before it is used: fps from MIN_FPS to MAX_FPS, depth_scale from MIN_DEPTH_SCALE to
+MAX_DEPTH_SCALE, TUM timestamps finite and from 0 to MAX_TIMESTAMP_S, every file a list file names inside the
+folder (links followed), and every image's header before it is decoded (see image_files).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -26,12 +31,16 @@ import numpy as np
 
 from t4t_ar.frames import CameraIntrinsics, FrameError, Pose, RGBDFrame
 from t4t_ar.sources.base import FrameSource, SourceError
-from t4t_ar.sources.image_files import read_colour, read_labels
+from t4t_ar.sources.image_files import decode_image, image_file, read_colour, read_labels
 
 COLOUR_SUFFIXES = (".png", ".jpg", ".jpeg")
 TUM_DEPTH_SCALE = 5000.0
 PLAIN_DEPTH_SCALE = 1000.0
 TUM_MAX_DIFFERENCE_NS = 20_000_000
+MIN_FPS, MAX_FPS = 0.01, 1000.0
+MIN_DEPTH_SCALE, MAX_DEPTH_SCALE = 0.001, 1_000_000.0
+MAX_TIMESTAMP_S = 9_000_000_000
+"""TUM timestamps are seconds since 1970; up to 9e9 s (the year 2255) their nanoseconds fit in 64 bits."""
 # The calibrated colour cameras of the TUM benchmark (its "Intrinsic Camera Calibration" page).
 TUM_CAMERAS = {
     "freiburg1": (517.3, 516.5, 318.6, 255.3),
@@ -58,18 +67,20 @@ class FolderSource(FrameSource):
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise SourceError(f"{self.folder}: not a folder")
-        if depth_scale is not None and not depth_scale > 0:
-            raise SourceError(f"depth scale must be positive, got {depth_scale}")
+        if depth_scale is not None and not (depth_scale > 0 and math.isfinite(depth_scale)):
+            raise SourceError(f"depth scale must be positive and finite, got {depth_scale}")
         if (self.folder / "rgb.txt").is_file():
             self.layout = "TUM RGB-D"
             self.depth_scale = depth_scale or TUM_DEPTH_SCALE
             self.intrinsics, self._entries = _tum_entries(self.folder)
         else:
             self.layout = "plain"
-            settings = _read_intrinsics_file(self.folder / "intrinsics.json")
-            self.depth_scale = depth_scale or float(settings.get("depth_scale", PLAIN_DEPTH_SCALE))
+            path = self.folder / "intrinsics.json"
+            settings = _read_intrinsics_file(path)
+            self.depth_scale = depth_scale or _setting(settings, "depth_scale", PLAIN_DEPTH_SCALE,
+                                                       (MIN_DEPTH_SCALE, MAX_DEPTH_SCALE), path)
             self.intrinsics = CameraIntrinsics.from_dict(settings)
-            self._entries = _plain_entries(self.folder, float(settings.get("fps", 30.0)))
+            self._entries = _plain_entries(self.folder, _setting(settings, "fps", 30.0, (MIN_FPS, MAX_FPS), path))
         self.has_depth = self._entries[0].depth is not None
         self._first = self.read(0)  # a bad folder fails when opened, not halfway through a run
 
@@ -125,6 +136,18 @@ def _read_intrinsics_file(path: Path) -> dict:
     return values
 
 
+def _setting(settings: dict, name: str, default: float, limits: tuple[float, float], path: Path) -> float:
+    """A number of intrinsics.json, finite and within `limits`; SourceError naming the file otherwise."""
+    value = settings.get(name, default)
+    try:
+        number = math.nan if isinstance(value, bool) else float(value)
+    except (TypeError, ValueError):
+        number = math.nan
+    if not limits[0] <= number <= limits[1]:  # NaN fails this too
+        raise SourceError(f"{path}: {name} must be a number from {limits[0]:g} to {limits[1]:g}, got {value!r}")
+    return number
+
+
 def _plain_entries(folder: Path, fps: float) -> list[_Entry]:
     colour_dir, depth_dir = folder / "color", folder / "depth"
     if not colour_dir.is_dir():
@@ -160,13 +183,14 @@ def _tum_entries(folder: Path) -> tuple[CameraIntrinsics, list[_Entry]]:
     pose_times = np.array([t for t, _ in poses], dtype=np.int64)
     entries = []
     for c, d in pairs:
-        timestamp, colour_name = colours[c]
+        timestamp, colour = colours[c]
         pose = _nearest_pose(poses, pose_times, timestamp)
-        entries.append(_Entry(timestamp, folder / colour_name, folder / depths[d][1], {}, pose))
+        entries.append(_Entry(timestamp, colour, depths[d][1], {}, pose))
     return _tum_intrinsics(folder, entries[0].colour), entries
 
 
-def _read_tum_list(path: Path) -> list[tuple[int, str]]:
+def _read_tum_list(path: Path) -> list[tuple[int, Path]]:
+    """(time in ns, file) of every line; each file must lie inside the list's folder."""
     if not path.is_file():
         raise SourceError(f"{path}: missing; a TUM RGB-D folder needs rgb.txt and depth.txt")
     rows = []
@@ -176,8 +200,20 @@ def _read_tum_list(path: Path) -> list[tuple[int, str]]:
             continue
         if len(fields) < 2:
             raise SourceError(f"{path}: line {number} is not 'timestamp filename'")
-        rows.append((_seconds_to_ns(fields[0], path, number), fields[1]))
+        rows.append((_seconds_to_ns(fields[0], path, number), _inside(path.parent, fields[1], path, number)))
     return rows
+
+
+def _inside(folder: Path, name: str, path: Path, number: int) -> Path:
+    """folder / name, refused when it resolves, links followed, outside the folder (an absolute or ../ name)."""
+    candidate = folder / name
+    try:
+        inside = candidate.resolve().is_relative_to(folder.resolve())
+    except (OSError, RuntimeError, ValueError) as error:  # a link loop, a NUL byte in the name
+        raise SourceError(f"{path}: line {number}: {name!r} cannot be followed ({error})") from None
+    if not inside:
+        raise SourceError(f"{path}: line {number}: {name!r} lies outside the folder {folder}")
+    return candidate
 
 
 def _read_tum_poses(path: Path) -> list[tuple[int, Pose]]:
@@ -201,9 +237,12 @@ def _read_tum_poses(path: Path) -> list[tuple[int, Pose]]:
 
 def _seconds_to_ns(text: str, path: Path, number: int) -> int:
     try:
-        return int(Decimal(text) * 1_000_000_000)
+        seconds = Decimal(text)
     except InvalidOperation:
         raise SourceError(f"{path}: line {number}: {text!r} is not a timestamp in seconds") from None
+    if not (seconds.is_finite() and 0 <= seconds <= MAX_TIMESTAMP_S):
+        raise SourceError(f"{path}: line {number}: {text!r} is not a timestamp from 0 to {MAX_TIMESTAMP_S} seconds")
+    return int(seconds * 1_000_000_000)
 
 
 def _associate(first: list[int], second: list[int], max_difference: int) -> list[tuple[int, int]]:
@@ -246,9 +285,10 @@ def _tum_intrinsics(folder: Path, first_colour: Path) -> CameraIntrinsics:
 
 
 def _read_depth(path: Path, shape: tuple[int, int], colour: Path, scale: float) -> np.ndarray:
-    if not path.is_file():
-        raise SourceError(f"{path}: missing")
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    data, width, height = image_file(path)
+    if (height, width) != shape:
+        raise SourceError(f"{path}: depth is {width}x{height} but {colour.name} is {shape[1]}x{shape[0]}")
+    image = decode_image(data, cv2.IMREAD_UNCHANGED)
     if image is None:
         raise SourceError(f"{path}: not a readable image")
     if image.ndim != 2 or image.dtype != np.uint16:

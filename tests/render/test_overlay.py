@@ -106,3 +106,14 @@ def test_solid_depth_is_read_inside_even_when_the_glass_fills_the_view():
 def test_without_labels_the_renderer_says_so():
     with pytest.raises(ValueError, match="needs labels"):
         OverlayRenderer(door_palette()).render(np.zeros((4, 4, 3), np.uint8), {})
+
+
+def test_frames_of_ever_new_sizes_keep_at_most_a_few_pictures_per_size():
+    renderer = OverlayRenderer(door_palette(style="hatch", casing="#000000"))
+    for width in range(64, 64 + 20 * 8, 8):
+        rgb = np.full((48, width, 3), GREY, np.uint8)
+        transparent = np.zeros((48, width), np.uint8)
+        transparent[10:30, 10:40] = DOOR
+        out = renderer.render(rgb, {"transparent": transparent, "general": np.full((48, width), FLOOR, np.uint8)})
+        assert out.shape == (48, width, 3) and (out == [255, 255, 0]).all(axis=-1).any()
+    assert {shape[1] for shape in renderer._stripes} == {64 + 8 * n for n in range(16, 20)}
