@@ -14,6 +14,7 @@ from t4t_ar.cli_export import add_export_parser, cmd_export
 from t4t_ar.cli_view import add_view_parser, cmd_view
 from t4t_ar.cli_run import add_run_parsers, cmd_demo, cmd_run
 from t4t_ar.sources import SOURCE_HELP
+from t4t_ar.text import terminal_safe
 
 if TYPE_CHECKING:
     from t4t_ar.record import RecordingReader
@@ -266,7 +267,8 @@ def read_recording(name: str, doing: str) -> RecordingReader:
         reader.close()
         raise UserError(f"{path}: holds no t4t-ar camera frames (is it a recording of another program?)")
     if reader.recovered:
-        print(f"t4t-ar: warning: {path} is damaged; {doing} the {len(reader)} frames recovered", file=sys.stderr)
+        print(f"t4t-ar: warning: {terminal_safe(path)} is damaged; {doing} the {len(reader)} frames recovered",
+              file=sys.stderr)
     return reader
 
 
@@ -310,11 +312,12 @@ def cmd_info(args: argparse.Namespace) -> None:
     if info.recovered and info.frames == 0:
         raise UserError(f"{path}: damaged, and no complete frame could be recovered ({info.lost})")
     if info.recovered:
-        print(f"t4t-ar: warning: {path} is damaged; recovered {info.frames} frames ({info.lost})", file=sys.stderr)
+        print(terminal_safe(f"t4t-ar: warning: {path} is damaged; recovered {info.frames} frames ({info.lost})"),
+              file=sys.stderr)
     if args.json:
         print(json.dumps(info.as_dict(), indent=2))
         return
-    print(_describe_recording(info))
+    print(terminal_safe(_describe_recording(info), keep_newlines=True))
 
 
 def _describe_recording(info) -> str:
@@ -342,7 +345,7 @@ def cmd_palette_list(_args: argparse.Namespace) -> None:
     for path in bundled_palettes():
         palette = load_palette(path)
         default = " (default)" if palette.name == DEFAULT_PALETTE else ""
-        print(f"{palette.name:<22} {palette.display:<8} {palette.description}{default}")
+        print(terminal_safe(f"{palette.name:<22} {palette.display:<8} {palette.description}{default}"))
 
 
 def cmd_palette_check(args: argparse.Namespace) -> int:
@@ -354,7 +357,7 @@ def cmd_palette_check(args: argparse.Namespace) -> int:
         print(json.dumps([report.as_dict() for report in reports], indent=2))
     else:
         for report in reports:
-            print(_describe_check(report))
+            print(terminal_safe(_describe_check(report), keep_newlines=True))
     return 0 if all(report.passed for report in reports) else 1
 
 
@@ -435,7 +438,7 @@ def _parse_model_size(text: str) -> tuple[int, int]:
 def cmd_train(args: argparse.Namespace) -> None:
     import dataclasses
 
-    from t4t_ar.train.config import load_config
+    from t4t_ar.train.config import load_config, run_folder
     from t4t_ar.train.engine import distributed_from_environment, train
 
     iterations = 0 if args.epochs is not None and args.iterations is None else args.iterations  # epochs count
@@ -452,7 +455,7 @@ def cmd_train(args: argparse.Namespace) -> None:
     config = dataclasses.replace(config, **{
         role: tuple(dataclasses.replace(entry, root=roots[entry.kind]) if roots.get(entry.kind) else entry
                     for entry in getattr(config, role)) for role in ("train", "val")})
-    output = Path(args.output) if args.output else Path("runs") / config.name
+    output = run_folder(config, args.output)
     result = train(config, output, resume=args.resume, device=args.device)
     if not distributed_from_environment().is_main:
         return
@@ -595,11 +598,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         status = command(args)
     except (UserError, ValueError) as error:
-        print(f"t4t-ar: error: {error}", file=sys.stderr)
+        print(f"t4t-ar: error: {terminal_safe(error)}", file=sys.stderr)
         return USER_ERROR
     except OSError as error:
         where = f"{error.filename}: " if error.filename else ""
-        print(f"t4t-ar: error: {where}{error.strerror or error}", file=sys.stderr)
+        print(f"t4t-ar: error: {terminal_safe(where)}{terminal_safe(error.strerror or error)}", file=sys.stderr)
         return USER_ERROR
     except KeyboardInterrupt as interruption:
         print(f"t4t-ar: interrupted{f'; {interruption}' if str(interruption) else ''}", file=sys.stderr)
