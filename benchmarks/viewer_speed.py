@@ -61,7 +61,7 @@ def first_frame(port: int, total: int, glass: tuple[int, int, int]) -> dict[str,
     of a bare viser page with nothing else on it (what loading viser's own client takes)."""
     from playwright.sync_api import sync_playwright
 
-    bare = start_server("127.0.0.1", port + 1)
+    bare = start_server("127.0.0.1", port + 1, token=None)
     bare.gui.add_markdown("bare page")
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(executable_path=find_chromium(), headless=True, args=list(CHROMIUM_ARGS))
@@ -117,7 +117,7 @@ def main() -> None:
     memory = {"before": memory_mb()["VmRSS"]}
     opened = time.perf_counter()
     reader = RecordingReader(path)
-    server = start_server("127.0.0.1", args.port)
+    server = start_server("127.0.0.1", args.port, token=None)
     viewer, loader = open_recording(server, reader, palette, Path("palettes"), [], wearer=True)
     results = {"frames": len(reader), "open_s": time.perf_counter() - opened}
     memory["opened"] = memory_mb()["VmRSS"]

@@ -28,7 +28,7 @@ def main() -> None:
     args = parser.parse_args()
     output = Path(args.output)
     with RecordingReader(args.recording) as reader:
-        server = start_server("127.0.0.1", 0)
+        server = start_server("127.0.0.1", 0, token=None)
         viewer, loader = open_recording(server, reader, load_palette("high-contrast"), PALETTE_DIR, [])
         try:
             loader.done.wait(120)

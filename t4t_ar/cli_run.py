@@ -146,17 +146,18 @@ class LiveView:
     """`run --view`: the viewer on the frames as they are processed, then on the finished recording."""
 
     def __init__(self, args: argparse.Namespace, palette, what: str) -> None:
-        from t4t_ar.cli_view import palette_folder, start_server, viewer_url
+        from t4t_ar.cli_view import palette_folder, serve_page
         from t4t_ar.viewer.app import Viewer
         from t4t_ar.viewer.live import LiveFeed
         from t4t_ar.viewer.timeline import Timeline
 
         self.args, self.palette, self.palette_dir = args, palette, palette_folder(args.palettes)
-        self.server = start_server(args.host, args.port)
+        self.page = serve_page(args)
+        self.server = self.page.server
         self.feed = LiveFeed(Timeline())
         self.viewer = Viewer(self.server, self.feed, self.feed.timeline, palette, self.palette_dir,
-                             title=f"live: {what}", live=True)
-        print(f"watching the run live at {viewer_url(self.server)}", file=sys.stderr, flush=True)
+                             title=f"live: {what}", live=True, can_save=self.page.can_save)
+        print(f"watching the run live at {self.page.url}", file=sys.stderr, flush=True)
 
     def show(self, result) -> None:
         """Shows a finished frame (the viewer draws the newest it has when it is free)."""
@@ -171,7 +172,7 @@ class LiveView:
         self.server.gui.reset()
         self.server.scene.reset()
         with RecordingReader(output) as reader:
-            serve_recording(self.server, reader, self.palette, self.palette_dir, [])
+            serve_recording(self.page, reader, self.palette, self.palette_dir, [])
 
     def close(self) -> None:
         """Stops the viewer (a run that recorded nothing)."""

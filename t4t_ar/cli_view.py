@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import ipaddress
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -18,6 +18,8 @@ if TYPE_CHECKING:  # the viewer's modules load only when a command serves a page
     from t4t_ar.render.palette import Palette
     from t4t_ar.viewer.app import Viewer
     from t4t_ar.viewer.timeline import TimelineLoader
+
+from t4t_ar.text import terminal_safe
 
 LOOPBACK = "127.0.0.1"
 DEFAULT_PORT = 8080
@@ -35,13 +37,46 @@ def add_view_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def add_server_options(parser: argparse.ArgumentParser) -> None:
-    """--host, --port and --palettes, shared by view and run --view."""
+    """--host, --port, --palettes, --no-token and --allow-save, shared by view and run --view."""
     parser.add_argument("--host", default=LOOPBACK,
                         help=f"address to serve on (default: {LOOPBACK}, this machine only)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default: {DEFAULT_PORT}; the next "
                         "free one if taken)")
     parser.add_argument("--palettes", metavar="DIR",
                         help="where the palette panel finds and saves palettes (default: the palettes/ folder)")
+    parser.add_argument("--no-token", action="store_true",
+                        help="serve without the token in the address (kiosk use; this machine only)")
+    parser.add_argument("--allow-save", action="store_true",
+                        help="let visitors save palettes when serving beyond this machine (off there by default)")
+
+
+@dataclass(frozen=True)
+class ServedPage:
+    """A started viewer server, the address to open (its token included) and whether its page may save palettes."""
+
+    server: viser.ViserServer
+    url: str
+    can_save: bool
+
+
+def serve_page(args: argparse.Namespace) -> ServedPage:
+    """The viewer server asked for by --host, --port, --no-token and --allow-save, with its warnings printed."""
+    from t4t_ar.cli import UserError
+    from t4t_ar.viewer.access import is_loopback, new_token
+
+    loopback = is_loopback(args.host)
+    if args.no_token and not loopback:
+        raise UserError(f"--no-token: only for a viewer on this machine (--host {LOOPBACK}), not on {args.host}")
+    can_save = loopback or args.allow_save
+    if not loopback:
+        palettes = args.palettes or "the palettes folder"
+        visitors = (f"visitors can save palette files into {palettes}" if can_save else
+                    f"saving palettes is off (--allow-save would let visitors write palette files into {palettes})")
+        print(f"t4t-ar: warning: serving on {args.host}: anyone who can reach this machine and has the address "
+              f"with its token can watch the recording, its camera pictures included; {visitors}", file=sys.stderr)
+    token = None if args.no_token else new_token()
+    server = start_server(args.host, args.port, token)
+    return ServedPage(server, page_url(server, token), can_save)
 
 
 def cmd_view(args: argparse.Namespace) -> None:
@@ -52,16 +87,17 @@ def cmd_view(args: argparse.Namespace) -> None:
     with read_recording(args.recording, "showing") as reader:
         notes = [f"{reader.path.name} is damaged: showing the {len(reader)} frames recovered"] if reader.recovered \
             else []
-        server = start_server(args.host, args.port)
-        serve_recording(server, reader, palette, palette_dir, notes, wearer=args.wearer, display=args.display)
+        page = serve_page(args)
+        serve_recording(page, reader, palette, palette_dir, notes, wearer=args.wearer, display=args.display)
 
 
-def serve_recording(server: viser.ViserServer, reader: RecordingReader, palette: Palette, palette_dir: Path,
+def serve_recording(page: ServedPage, reader: RecordingReader, palette: Palette, palette_dir: Path,
                     notes: list[str], **view_options: object) -> None:
     """Serves a recording in the viewer until Ctrl-C, then stops the viewer's threads."""
-    viewer, loader = open_recording(server, reader, palette, palette_dir, notes, **view_options)
+    viewer, loader = open_recording(page.server, reader, palette, palette_dir, notes, can_save=page.can_save,
+                                    **view_options)
     try:
-        serve(server, f"{reader.path.name}: {len(reader)} frames")
+        serve(page, f"{terminal_safe(reader.path.name)}: {len(reader)} frames")
     finally:
         viewer.close()
         loader.stop()
@@ -95,45 +131,47 @@ def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: 
     return viewer, loader
 
 
-def start_server(host: str, port: int) -> viser.ViserServer:
-    """A viser server on host:port (the next free port if taken); warns when it is reachable from the network."""
+def start_server(host: str, port: int, token: str | None) -> viser.ViserServer:
+    """A viser server on host:port (the next free port if taken) that answers only its own page, and only with
+    `token` (None: no token, for kiosks on this machine)."""
     import logging
 
     import viser
 
     from t4t_ar.cli import UserError
+    from t4t_ar.viewer.access import PageAccess, guarded_websockets
 
     if not 0 <= port <= 65535:
         raise UserError(f"--port {port}: a port is 0 to 65535")
-    if not _is_loopback(host):
-        print(f"t4t-ar: warning: serving on {host}: anyone who can reach this machine on the network can watch",
-              file=sys.stderr)
     logging.getLogger("websockets").setLevel(logging.CRITICAL)
     try:
-        with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own banner; t4t-ar prints the URL
+        with contextlib.redirect_stdout(io.StringIO()), guarded_websockets(PageAccess(host, token)):
+            # viser prints its own banner; t4t-ar prints the URL
             server = viser.ViserServer(host=host, port=port, label="t4t-ar", verbose=False)
     except OSError as error:
         raise UserError(f"cannot serve on {host}:{port} ({error.strerror or error})") from None
     return server
 
 
-def viewer_url(server: viser.ViserServer) -> str:
-    """The address to open."""
+def page_url(server: viser.ViserServer, token: str | None) -> str:
+    """The address to open, with its token."""
+    from t4t_ar.viewer.access import TOKEN_PARAMETER, is_loopback
+
     host = server.get_host()
-    shown = "localhost" if _is_loopback(host) else host
-    return f"http://{shown}:{server.get_port()}"
+    shown = "localhost" if is_loopback(host) else f"[{host}]" if ":" in host else host
+    return f"http://{shown}:{server.get_port()}/" + (f"?{TOKEN_PARAMETER}={token}" if token else "")
 
 
-def serve(server: viser.ViserServer, what: str) -> None:
+def serve(page: ServedPage, what: str) -> None:
     """Prints the URL and serves until Ctrl-C."""
     try:
-        print(f"viewing {what} at {viewer_url(server)} (Ctrl-C to stop)", flush=True)
+        print(f"viewing {what} at {page.url} (Ctrl-C to stop)", flush=True)
         while True:  # short sleeps: a Ctrl-C delivered to another thread is only seen when this one wakes
             time.sleep(0.25)
     except KeyboardInterrupt:
         print("stopped", file=sys.stderr)
     finally:
-        server.stop()
+        page.server.stop()
 
 
 def palette_folder(name: str | None) -> Path:
@@ -146,11 +184,3 @@ def palette_folder(name: str | None) -> Path:
         raise UserError(f"{folder}: no such folder for palettes")
     return folder
 
-
-def _is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False

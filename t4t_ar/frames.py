@@ -13,6 +13,10 @@ import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
 
+MAX_FOCAL_RATIO = 4.0
+"""fx and fy differ by at most this factor: real pixels are near square, and a wild ratio would make the
+pictures drawn for the camera (the wearer view's padding) enormous."""
+
 
 class FrameError(ValueError):
     """A frame, its intrinsics or its pose is malformed; the message says what is wrong."""
@@ -34,6 +38,12 @@ class CameraIntrinsics:
             raise FrameError(f"camera size must be positive, got {self.width}x{self.height}")
         if not (np.isfinite([self.fx, self.fy, self.cx, self.cy]).all() and self.fx > 0 and self.fy > 0):
             raise FrameError(f"focal lengths must be positive and finite, got fx={self.fx}, fy={self.fy}")
+        if not MAX_FOCAL_RATIO ** -1 <= self.fx / self.fy <= MAX_FOCAL_RATIO:
+            raise FrameError(f"focal lengths fx={self.fx:g} and fy={self.fy:g} differ more than {MAX_FOCAL_RATIO:g}x; "
+                             "no camera's pixels are that far from square")
+        if not (-self.width <= self.cx <= 2 * self.width and -self.height <= self.cy <= 2 * self.height):
+            raise FrameError(f"principal point ({self.cx:g}, {self.cy:g}) lies far outside the "
+                             f"{self.width}x{self.height} image")
 
     @property
     def matrix(self) -> np.ndarray:

@@ -55,6 +55,14 @@ def test_intrinsics_scale_and_round_trip():
         CameraIntrinsics(0.0, 1.0, 1.0, 1.0, 2, 2)
 
 
+def test_intrinsics_no_camera_has_are_refused():
+    assert CameraIntrinsics(600.0, 160.0, 320.0, 240.0, 640, 480).fx == 600.0  # 3.75:1 still passes
+    with pytest.raises(FrameError, match="differ more than 4x"):
+        CameraIntrinsics(0.001, 600.0, 320.0, 240.0, 640, 480)
+    with pytest.raises(FrameError, match="principal point .* far outside the 640x480 image"):
+        CameraIntrinsics(600.0, 600.0, 1e9, 240.0, 640, 480)
+
+
 def test_pose_quaternion_round_trip():
     rng = np.random.default_rng(0)
     for _ in range(50):

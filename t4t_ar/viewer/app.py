@@ -10,6 +10,7 @@ always takes the newest request, so scrubbing never queues up stale frames.
 from __future__ import annotations
 
 import base64
+import logging
 import math
 import threading
 import time
@@ -29,11 +30,15 @@ from t4t_ar.perception.scene import SceneAnalyser
 from t4t_ar.perception.speech import wav_bytes
 from t4t_ar.record.reader import RecordingReader
 from t4t_ar.render.palette import Palette
+from t4t_ar.text import markdown_safe
+from t4t_ar.viewer.controls import Checked, boolean, number_in, one_of
 from t4t_ar.viewer.frame_scene import (
     FrameScene, as_seen_by, frame_scene, glass_mesh, mesh_outline, overlay_picture, scene_cloud, wearer_picture,
 )
 from t4t_ar.viewer.palette_panel import PalettePanel
 from t4t_ar.viewer.timeline import TimedClip, Timeline
+
+log = logging.getLogger(__name__)
 
 SPEEDS = {"0.25×": 0.25, "0.5×": 0.5, "1×": 1.0, "2×": 2.0, "4×": 4.0}
 DISPLAYS = {"video see-through": "video", "optical see-through (additive)": "optical"}
@@ -47,6 +52,8 @@ UNPLACED_EVENT_M = 1.5
 EVENT_SPEECH_FRAMES = 90
 """An event's speech is the first clip recorded within this many frames after it (synthesis takes a moment)."""
 PRIORITY_COLOURS = {0: (255, 60, 40), 1: (255, 170, 0), 2: (80, 200, 255)}
+BROWSER_ASPECTS = (0.25, 4.0)
+"""The wearer's picture is padded for a window from 1:4 to 4:1, whatever shape a page claims."""
 _CACHED_SCENES = 8
 
 
@@ -130,7 +137,7 @@ class Viewer:
 
     def __init__(self, server: viser.ViserServer, feed: FrameFeed, timeline: Timeline, palette: Palette,
                  palette_dir: Path, title: str, notes: list[str] | None = None, live: bool = False,
-                 wearer: bool = False, display: str | None = None) -> None:
+                 wearer: bool = False, display: str | None = None, can_save: bool = True) -> None:
         self.server, self.feed, self.timeline, self.live = server, feed, timeline, live
         self.position = 0
         self.drawn: FrameScene | None = None
@@ -147,14 +154,17 @@ class Viewer:
         self._glass_names: list[str] = []
         self._label_names: list[str] = []
         self._on_drawn: list[Callable[[FrameScene], None]] = []
+        self._failures: set[str] = set()
         server.gui.configure_theme(control_width="large", dark_mode=True)
-        server.gui.add_markdown(f"**{title}**" + "".join(f"\n\n⚠ {note}" for note in notes or []))
+        server.gui.add_markdown(f"**{markdown_safe(title)}**" +
+                                "".join(f"\n\n⚠ {markdown_safe(note)}" for note in notes or []))
         self._add_playback()
         self._add_view(wearer, display or palette.display)
-        self.panel = PalettePanel(server, palette, palette_dir, on_change=self._recolour)
+        self.panel = PalettePanel(server, palette, palette_dir, on_change=self._recolour, can_save=can_save)
         self._add_scene()
         self._apply_view()
         server.on_client_connect(self._connected)
+        server.on_client_disconnect(lambda client: self._camera_set.pop(client.client_id, None))
         self._worker = threading.Thread(target=self._draw_loop, name="viewer-draw", daemon=True)
         self._worker.start()
         self._player = None if live else threading.Thread(target=self._play_loop, name="viewer-play", daemon=True)
@@ -198,32 +208,36 @@ class Viewer:
         with gui.add_folder("Playback", visible=not self.live):
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
             self.play.on_click(lambda _: self.toggle_play())
-            self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="1×")
-            self.slider = gui.add_slider("Frame", 0, max(count - 1, 1), 1, 0, disabled=count < 2)
-            self.slider.on_update(lambda _: self.request(int(self.slider.value)))
+            self.speed = Checked(gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="1×"), one_of(SPEEDS))
+            self.slider = Checked(gui.add_slider("Frame", 0, max(count - 1, 1), 1, 0, disabled=count < 2),
+                                  number_in(0, max(count - 1, 1), integer=True),
+                                  lambda _: self.request(int(self.slider.value)))
             steps = gui.add_button_group("Step", ("◀ frame", "frame ▶"))
             steps.on_click(lambda event: self.seek(self.position + (1 if event.target.value == "frame ▶" else -1)))
-            self.events = gui.add_dropdown("Guidance events", ("(none yet)",), hint="jump to an event")
+            events = gui.add_dropdown("Guidance events", ("(none yet)",), hint="jump to an event")
             # Only a choice made on the page jumps: the options change as events load, which changes the value too.
-            self.events.on_update(lambda event: self._jump_to_event() if event.client is not None else None)
+            self.events = Checked(events, one_of(lambda: events.options),
+                                  lambda event: self._jump_to_event() if event.client is not None else None)
             jumps = gui.add_button_group("Event", ("◀ event", "event ▶"))
             jumps.on_click(lambda event: self.next_event(1 if event.target.value == "event ▶" else -1))
-            self.speech = gui.add_checkbox("Speech audio", True, hint="play the recorded speech in the browser")
+            self.speech = Checked(gui.add_checkbox("Speech audio", True, hint="play the recorded speech in the browser"),
+                                  boolean)
             self.audio = gui.add_html("")
         self.status = gui.add_markdown("")
 
     def _add_view(self, wearer: bool, display: str) -> None:
         gui = self.server.gui
         with gui.add_folder("View"):
-            self.wearer = gui.add_checkbox("Wearer view", wearer,
-                                           hint="HoloLens-like: the camera locked to the recorded head pose")
-            self.wearer.on_update(lambda _: self._switch_view())
+            self.wearer = Checked(gui.add_checkbox("Wearer view", wearer,
+                                                   hint="HoloLens-like: the camera locked to the recorded head pose"),
+                                  boolean, lambda _: self._switch_view())
             chosen = next(label for label, model in DISPLAYS.items() if model == display)
-            self.display = gui.add_dropdown("Display", tuple(DISPLAYS), initial_value=chosen,
-                                            hint="video see-through, or optical: the overlay's light added")
-            self.display.on_update(lambda _: self._restyle())
-            self.frustum_shows = gui.add_dropdown("Camera shows", ("overlay", "colour"), initial_value="overlay")
-            self.frustum_shows.on_update(lambda _: self._restyle())
+            self.display = Checked(gui.add_dropdown("Display", tuple(DISPLAYS), initial_value=chosen,
+                                                    hint="video see-through, or optical: the overlay's light added"),
+                                   one_of(DISPLAYS), lambda _: self._restyle())
+            shows = ("overlay", "colour")
+            self.frustum_shows = Checked(gui.add_dropdown("Camera shows", shows, initial_value="overlay"),
+                                         one_of(shows), lambda _: self._restyle())
 
     def _add_scene(self) -> None:
         scene = self.server.scene
@@ -293,9 +307,9 @@ class Viewer:
 
     def _refresh_events(self) -> None:
         options = self._event_options()
-        if options and tuple(self.events.options) != options:
-            self.events.options = options
-            self.slider.marks = tuple(frame for frame, _ in self.timeline.events())
+        if options and tuple(self.events.handle.options) != options:
+            self.events.handle.options = options
+            self.slider.handle.marks = tuple(frame for frame, _ in self.timeline.events())
 
     def _jump_to_event(self) -> None:
         for frame, event in self.timeline.events():
@@ -328,24 +342,38 @@ class Viewer:
 
     def _draw_loop(self) -> None:
         while not self._stop.is_set():
-            if not self._wake.wait(timeout=1.0):
-                self._refresh_world()
-                continue
-            self._wake.clear()
-            target = self._wanted
-            if target is None:
-                continue
             try:
-                scene = target if isinstance(target, FrameScene) else self.feed.scene(target)
-            except Exception as error:  # a damaged frame is reported on the page, not fatal
-                self.status.content = f"**Frame {target} cannot be read:** {error}"
-                continue
-            start = time.perf_counter()
-            self._draw(scene)
-            self.last_draw_s = time.perf_counter() - start
-            self.frames_drawn += 1
-            for callback in self._on_drawn:
-                callback(scene)
+                self._draw_next()
+            except Exception as error:  # one bad frame or message must not stop drawing for every page
+                self._report_failure(error)
+
+    def _draw_next(self) -> None:
+        if not self._wake.wait(timeout=1.0):
+            self._refresh_world()
+            return
+        self._wake.clear()
+        target = self._wanted
+        if target is None:
+            return
+        try:
+            scene = target if isinstance(target, FrameScene) else self.feed.scene(target)
+        except Exception as error:  # a damaged frame is reported on the page, not fatal
+            self.status.content = f"**Frame {target} cannot be read:** {markdown_safe(error)}"
+            return
+        start = time.perf_counter()
+        self._draw(scene)
+        self.last_draw_s = time.perf_counter() - start
+        self.frames_drawn += 1
+        for callback in self._on_drawn:
+            callback(scene)
+
+    def _report_failure(self, error: Exception) -> None:
+        """Logs a kind of failure once (with its traceback), and says on the page that a frame was not drawn."""
+        kind = f"{type(error).__name__}: {error}"[:200]
+        if kind not in self._failures:
+            self._failures.add(kind)
+            log.error("a frame was not drawn; the viewer goes on", exc_info=error)
+        self.status.content = f"**A frame was not drawn:** {markdown_safe(kind)}"
 
     def _draw(self, scene: FrameScene) -> None:
         self.drawn = scene
@@ -477,6 +505,8 @@ class Viewer:
             aspect = client.camera.aspect
         except AssertionError:  # the browser has not said its size yet; its first camera message redraws
             aspect = 16 / 10
+        # The window's shape comes from the page: a hostile one could ask for a picture a billion pixels tall.
+        aspect = float(np.clip(aspect, *BROWSER_ASPECTS)) if math.isfinite(aspect) else 16 / 10
         padded, fov = letterboxed(picture, scene.frame.intrinsics, aspect)
         # PNG: JPEG's chroma subsampling washes out thin coloured stripes, and these colours are tuned for someone.
         client.scene.set_background_image(padded, format="png")

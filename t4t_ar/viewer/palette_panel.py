@@ -14,12 +14,18 @@ import viser
 
 from t4t_ar.classes import OVERLAY_CLASSES
 from t4t_ar.render.palette import (
-    BUNDLED_PALETTES, MAX_OUTLINE_PX, PALETTE_DIR, PALETTE_NAME, STYLES, Palette, PaletteError, load_palette,
-    palette_from_dict, palette_toml, save_palette,
+    BUNDLED_PALETTES, MAX_DESCRIPTION_CHARS, MAX_OUTLINE_PX, PALETTE_DIR, PALETTE_NAME, STYLES, Palette,
+    PaletteError, load_palette, palette_from_dict, palette_toml, save_palette,
 )
 from t4t_ar.render.overlay import OverlayRenderer
 from t4t_ar.render.palette_check import FrameReadout, frame_readouts
+from t4t_ar.text import markdown_safe, shortened
+from t4t_ar.viewer.controls import Checked, boolean, colour, number_in, one_of, text_up_to
 from t4t_ar.viewer.frame_scene import VISIONS
+
+MAX_SAVES_PER_RUN = 20
+"""One viewer run writes at most this many palette files, whoever asks."""
+MAX_NAME_CHARS = 64
 
 
 def palette_files(folder: Path) -> dict[str, Path]:
@@ -32,13 +38,15 @@ def palette_files(folder: Path) -> dict[str, Path]:
 def save_palette_as(palette: Palette, name: str, description: str, folder: Path, replace: bool) -> Path:
     """Writes `palette` under a new name into `folder` after validating it; PaletteError says why it cannot."""
     if not PALETTE_NAME.fullmatch(name):
-        raise PaletteError(f"{name!r}: a palette name is 1 to 64 letters, digits, '-' or '_', starting with a letter "
+        raise PaletteError(f"{markdown_safe(name, 40)}: a palette name is 1 to 64 letters, digits, '-' or '_', starting with a letter "
                            "or digit")
     if name in BUNDLED_PALETTES:
         raise PaletteError(f"{name}: is a bundled palette, which is never overwritten; choose another name")
     path = Path(folder) / f"{name}.toml"
     if path.exists() and not replace:
         raise PaletteError(f"{path}: exists; tick 'replace' to overwrite it")
+    if len(description) > MAX_DESCRIPTION_CHARS:
+        raise PaletteError(f"'For whom' is {len(description)} characters; at most {MAX_DESCRIPTION_CHARS}")
     named = dataclasses.replace(palette, name=name, description=description.strip() or palette.description)
     palette_from_dict(tomllib.loads(palette_toml(named)), path)  # what is written must load again
     return save_palette(named, path)
@@ -48,7 +56,7 @@ def readout_text(readouts: list[FrameReadout]) -> str:
     """The contrast readouts of a frame as a markdown table."""
     if not readouts:
         return "No highlighted class in this frame."
-    rows = [f"| {r.name} | {_percent(r.share)} | {r.contrast:.1f}:1 | {'✓' if r.passed else '✗ below'} "
+    rows = [f"| {markdown_safe(r.name)} | {_percent(r.share)} | {r.contrast:.1f}:1 | {'✓' if r.passed else '✗ below'} "
             f"{r.needed:g}:1 |" for r in readouts]
     return "| class | of view | contrast | needed |\n|---|---|---|---|\n" + "\n".join(rows)
 
@@ -61,9 +69,9 @@ class PalettePanel:
     """The GUI folder that edits a palette; `renderer(display)` draws with the palette as it stands."""
 
     def __init__(self, server: viser.ViserServer, palette: Palette, folder: Path,
-                 on_change: Callable[[], None]) -> None:
+                 on_change: Callable[[], None], can_save: bool = True) -> None:
         self.server, self.folder, self._on_change = server, Path(folder), on_change
-        self.palette = palette
+        self.palette, self.can_save, self.saves = palette, can_save, 0
         self._lock = threading.Lock()
         self._syncing = False
         self._renderers: dict[tuple[int, str], OverlayRenderer] = {}
@@ -72,13 +80,14 @@ class PalettePanel:
         with server.gui.add_folder("Palette"):
             files = palette_files(self.folder)
             options = list(files) if palette.name in files else [palette.name, *files]
-            self.choice = server.gui.add_dropdown("Palette", options, initial_value=palette.name,
-                                                  hint="the bundled palettes and those saved in " + str(self.folder))
-            self.choice.on_update(lambda _: self._choose(self.choice.value))
+            choice = server.gui.add_dropdown("Palette", options, initial_value=palette.name,
+                                             hint="the bundled palettes and those saved in " + str(self.folder))
+            self.choice = Checked(choice, one_of(lambda: choice.options), lambda _: self._choose(self.choice.value))
             self.about = server.gui.add_markdown(self._about())
-            self.vision = server.gui.add_dropdown("Vision", VISIONS, initial_value="normal",
-                                                  hint="preview the view as seen with a colour-vision deficiency")
-            self.vision.on_update(lambda _: self._on_change())
+            self.vision = Checked(server.gui.add_dropdown("Vision", VISIONS, initial_value="normal",
+                                                          hint="preview the view as seen with a colour-vision "
+                                                               "deficiency"),
+                                  one_of(VISIONS), lambda _: self._on_change())
             self.contrast = server.gui.add_markdown("")
             for name in OVERLAY_CLASSES:
                 self._add_class(name)
@@ -110,26 +119,35 @@ class PalettePanel:
     def _add_class(self, name: str) -> None:
         style = self.palette.classes[name]
         with self.server.gui.add_folder(name, expand_by_default=False):
+            gui = self.server.gui
             controls = {
-                "colour": self.server.gui.add_rgb("Colour", style.colour),
-                "opacity": self.server.gui.add_slider("Opacity", 0.0, 1.0, 0.05, style.opacity),
-                "style": self.server.gui.add_dropdown("Style", STYLES, initial_value=style.style),
-                "outline_px": self.server.gui.add_slider("Outline width", 0, MAX_OUTLINE_PX, 1, style.outline_px),
-                "show": self.server.gui.add_checkbox("Highlight", style.show),
+                "colour": Checked(gui.add_rgb("Colour", style.colour), colour),
+                "opacity": Checked(gui.add_slider("Opacity", 0.0, 1.0, 0.05, style.opacity), number_in(0.0, 1.0)),
+                "style": Checked(gui.add_dropdown("Style", STYLES, initial_value=style.style), one_of(STYLES)),
+                "outline_px": Checked(gui.add_slider("Outline width", 0, MAX_OUTLINE_PX, 1, style.outline_px),
+                                      number_in(0, MAX_OUTLINE_PX, integer=True)),
+                "show": Checked(gui.add_checkbox("Highlight", style.show), boolean),
             }
-            self._readouts[name] = self.server.gui.add_markdown("")
-        for field, handle in controls.items():
-            handle.on_update(lambda _, name=name, field=field: self._edit(name, field))
+            self._readouts[name] = gui.add_markdown("")
+        for field, control in controls.items():
+            control.on_update(lambda _, name=name, field=field: self._edit(name, field))
         self._controls[name] = controls
 
     def _add_save(self) -> None:
-        with self.server.gui.add_folder("Save as", expand_by_default=False):
-            self.save_name = self.server.gui.add_text("Name", "", hint="letters, digits, - and _")
-            self.save_description = self.server.gui.add_text("For whom", "", hint="who this palette serves")
-            self.save_replace = self.server.gui.add_checkbox("Replace", False,
-                                                             hint="overwrite your own palette of that name")
-            self.save_button = self.server.gui.add_button("Save palette")
-            self.save_status = self.server.gui.add_markdown("")
+        gui = self.server.gui
+        with gui.add_folder("Save as", expand_by_default=False):
+            if not self.can_save:
+                gui.add_markdown("Saving is off: this viewer is served beyond this machine. Whoever started it can "
+                                 "allow it with `--allow-save`.")
+                return
+            self.save_name = Checked(gui.add_text("Name", "", hint="letters, digits, - and _"),
+                                     text_up_to(MAX_NAME_CHARS))
+            self.save_description = Checked(gui.add_text("For whom", "", hint="who this palette serves"),
+                                            text_up_to(MAX_DESCRIPTION_CHARS))
+            self.save_replace = Checked(gui.add_checkbox("Replace", False,
+                                                         hint="overwrite your own palette of that name"), boolean)
+            self.save_button = gui.add_button("Save palette")
+            self.save_status = gui.add_markdown("")
         self.save_button.on_click(lambda event: self._save(event.client))
 
     def _edit(self, name: str, field: str) -> None:
@@ -153,7 +171,7 @@ class PalettePanel:
         try:
             palette = load_palette(path)
         except PaletteError as error:
-            self.about.content = f"**Cannot use this palette:** {error}"
+            self.about.content = f"**Cannot use this palette:** {markdown_safe(error)}"
             return
         with self._lock:
             self.palette = palette
@@ -169,16 +187,21 @@ class PalettePanel:
         self._on_change()
 
     def _save(self, client: viser.ClientHandle | None) -> None:
-        try:
-            path = save_palette_as(self.palette, self.save_name.value.strip(), self.save_description.value,
-                                   self.folder, self.save_replace.value)
-        except (PaletteError, OSError) as error:
-            self.save_status.content = f"**Not saved:** {error}"
-            if client is not None:
-                client.add_notification("Palette not saved", str(error), color="red")
-            return
-        self.save_status.content = f"Saved **{path.stem}** to `{path}`."
-        self.choice.options = list(palette_files(self.folder))
+        with self._lock:
+            try:
+                if self.saves >= MAX_SAVES_PER_RUN:
+                    raise PaletteError(f"this viewer has saved {MAX_SAVES_PER_RUN} palettes, its limit; start it "
+                                       "again to save more")
+                path = save_palette_as(self.palette, self.save_name.value.strip(), self.save_description.value,
+                                       self.folder, self.save_replace.value)
+                self.saves += 1
+            except (PaletteError, OSError) as error:
+                self.save_status.content = f"**Not saved:** {markdown_safe(error)}"
+                if client is not None:
+                    client.add_notification("Palette not saved", shortened(error), color="red")
+                return
+        self.save_status.content = f"Saved **{markdown_safe(path.stem)}** to {markdown_safe(path)}."
+        self.choice.handle.options = list(palette_files(self.folder))
         self._syncing = True
         try:
             self.choice.value = path.stem
@@ -188,7 +211,7 @@ class PalettePanel:
             self.palette = load_palette(path)
         self.about.content = self._about()
         if client is not None:
-            client.add_notification("Palette saved", str(path), color="green")
+            client.add_notification("Palette saved", shortened(path), color="green")
 
     def _about(self) -> str:
-        return f"*{self.palette.description}* (made for {self.palette.display} see-through)"
+        return f"*{markdown_safe(self.palette.description)}* (made for {self.palette.display} see-through)"

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import socket
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +14,9 @@ import pytest
 
 from cli_runner import t4t_ar
 from t4t_ar.frames import CameraIntrinsics, RGBDFrame
-from t4t_ar.record import RecordingWriter
+from t4t_ar.cli_view import open_recording, start_server
+from t4t_ar.record import RecordingReader, RecordingWriter
+from t4t_ar.render.palette import load_palette
 
 RUN_FRAMES = 30
 
@@ -56,3 +60,54 @@ def free_port() -> int:
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         return probe.getsockname()[1]
+
+
+class Opened:
+    """A viewer on a recording, and a way to wait for frames to be drawn."""
+
+    def __init__(self, path, port, palettes):
+        self.server = start_server("127.0.0.1", port, token=None)
+        self.reader = RecordingReader(path)
+        self.viewer, self.loader = open_recording(self.server, self.reader, load_palette("high-contrast"), palettes,
+                                                  [])
+        self.drawn: list[int] = []
+        self._event = threading.Event()
+        self.viewer.on_drawn(self._note)
+
+    def _note(self, scene) -> None:
+        self.drawn.append(scene.index)
+        self._event.set()
+
+    def draw(self, action=None, index: int | None = None, timeout: float = 20.0):
+        """Runs `action` and waits until a frame (frame `index`, when given) has been drawn after it."""
+        self._event.clear()
+        start = len(self.drawn)
+        if action is not None:
+            action()
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self._event.wait(0.1)
+            self._event.clear()
+            if len(self.drawn) > start and (index is None or self.drawn[-1] == index):
+                return self.viewer.drawn
+        raise AssertionError(f"frame {index} was not drawn within {timeout} s (drawn: {self.drawn[start:]})")
+
+    def close(self) -> None:
+        self.viewer.close()
+        self.loader.stop()
+        self.server.stop()
+        self.reader.close()
+
+
+@pytest.fixture
+def opened(request, free_port, tmp_path):
+    instances = []
+
+    def open_(path):
+        instance = Opened(path, free_port, tmp_path)
+        instances.append(instance)
+        return instance
+
+    yield open_
+    for instance in instances:
+        instance.close()

@@ -3,8 +3,8 @@ warning, Ctrl-C a clean stop."""
 
 from __future__ import annotations
 
+import re
 import urllib.request
-
 
 from cli_runner import assert_user_error, t4t_ar, write_foreign_mcap
 from viewer_process import viewer_process
@@ -26,7 +26,7 @@ def _listening_addresses(port: int) -> set[str]:
 def test_view_serves_the_page_on_loopback_only_and_stops_cleanly(run_recording, free_port):
     path, _ = run_recording
     with viewer_process("view", str(path), "--port", str(free_port)) as viewer:
-        assert viewer.url == f"http://127.0.0.1:{free_port}"
+        assert re.fullmatch(rf"http://127\.0\.0\.1:{free_port}/\?token=[\w-]{{32}}", viewer.url), viewer.url
         assert _listening_addresses(free_port) == {"127.0.0.1"}
         page = urllib.request.urlopen(viewer.url, timeout=10).read().decode()
         assert "<html" in page.lower()
@@ -39,7 +39,10 @@ def test_serving_beyond_this_machine_is_said_plainly(run_recording, free_port):
     path, _ = run_recording
     with viewer_process("view", str(path), "--host", "0.0.0.0", "--port", str(free_port)) as viewer:
         assert _listening_addresses(free_port) == {"0.0.0.0"}
-    assert "serving on 0.0.0.0: anyone who can reach this machine on the network can watch" in viewer.stderr
+    warning = viewer.stderr.splitlines()[0]
+    assert "serving on 0.0.0.0: anyone who can reach this machine and has the address with its token can watch" \
+        in warning
+    assert "saving palettes is off (--allow-save would let visitors write palette files" in warning
 
 
 def test_a_damaged_recording_is_viewed_with_a_warning(run_recording, tmp_path, free_port):
@@ -66,6 +69,7 @@ def test_view_mistakes_get_one_line(run_recording, tmp_path):
         (["view", str(path), "--palette", "no-such-palette"], ["no-such-palette", "no such palette"]),
         (["view", str(path), "--palettes", str(tmp_path / "nowhere")], ["nowhere: no such folder for palettes"]),
         (["view", str(path), "--port", "70000"], ["--port 70000"]),
+        (["view", str(path), "--host", "0.0.0.0", "--no-token"], ["--no-token", "only for a viewer on this machine"]),
     ]
     for args, fragments in cases:
         assert_user_error(t4t_ar(*args), *fragments)

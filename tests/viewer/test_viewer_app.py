@@ -3,16 +3,13 @@ and colour-vision previews applied, readouts, playback with speech, plain record
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
 import pytest
 
 from t4t_ar.classes import TRANS10K_CLASSES
-from t4t_ar.cli_view import open_recording, start_server
 from t4t_ar.perception.guidance import SPEECH
-from t4t_ar.record import RecordingReader
 from t4t_ar.render.contrast import simulate_cvd_image
 from t4t_ar.render.overlay import OverlayRenderer
 from t4t_ar.render.palette import load_palette
@@ -21,57 +18,6 @@ from t4t_ar.viewer.timeline import MAP_MAX_VOXELS
 
 MAGENTA = (255, 0, 255)
 GLASS_DOOR = TRANS10K_CLASSES.index("glass door")
-
-
-class Opened:
-    """A viewer on a recording, and a way to wait for frames to be drawn."""
-
-    def __init__(self, path, port, palettes):
-        self.server = start_server("127.0.0.1", port)
-        self.reader = RecordingReader(path)
-        self.viewer, self.loader = open_recording(self.server, self.reader, load_palette("high-contrast"), palettes,
-                                                  [])
-        self.drawn: list[int] = []
-        self._event = threading.Event()
-        self.viewer.on_drawn(self._note)
-
-    def _note(self, scene) -> None:
-        self.drawn.append(scene.index)
-        self._event.set()
-
-    def draw(self, action=None, index: int | None = None, timeout: float = 20.0):
-        """Runs `action` and waits until a frame (frame `index`, when given) has been drawn after it."""
-        self._event.clear()
-        start = len(self.drawn)
-        if action is not None:
-            action()
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            self._event.wait(0.1)
-            self._event.clear()
-            if len(self.drawn) > start and (index is None or self.drawn[-1] == index):
-                return self.viewer.drawn
-        raise AssertionError(f"frame {index} was not drawn within {timeout} s (drawn: {self.drawn[start:]})")
-
-    def close(self) -> None:
-        self.viewer.close()
-        self.loader.stop()
-        self.server.stop()
-        self.reader.close()
-
-
-@pytest.fixture
-def opened(request, free_port, tmp_path):
-    instances = []
-
-    def open_(path):
-        instance = Opened(path, free_port, tmp_path)
-        instances.append(instance)
-        return instance
-
-    yield open_
-    for instance in instances:
-        instance.close()
 
 
 def test_the_timeline_holds_every_pose_event_and_clip_of_the_run(run_recording, opened):

@@ -83,7 +83,7 @@ def test_a_colour_changed_in_the_panel_is_seen_and_saved_as_a_new_palette(run_re
 
 def test_the_clients_own_render_shows_video_and_additive_optical_see_through(run_recording, free_port, tmp_path):
     path, _ = run_recording
-    server = start_server("127.0.0.1", free_port)
+    server = start_server("127.0.0.1", free_port, token=None)
     reader = RecordingReader(path)
     viewer, loader = open_recording(server, reader, HIGH_CONTRAST, tmp_path, [], wearer=True, display="optical")
     try:
