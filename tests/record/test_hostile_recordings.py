@@ -8,14 +8,11 @@ peak resident memory far below what the file claims.
 from __future__ import annotations
 
 import json
-import re
-import resource
 import struct
 import zlib
 from collections.abc import Callable
 from pathlib import Path
 
-import cv2
 import lz4.frame
 import numpy as np
 import pytest
@@ -28,6 +25,7 @@ from mcap.stream_reader import StreamReader
 from recording_fixtures import HEIGHT, WIDTH, make_frame, write_recording
 
 from cli_runner import t4t_ar_peak
+from hostile_files import assert_one_line, assert_within_memory, forged_jpeg
 from t4t_ar.frames import CameraIntrinsics, RGBDFrame
 from t4t_ar.record import RecordingReader, RecordingWriter
 from t4t_ar.record.codec import encode_frame
@@ -38,14 +36,6 @@ MAGIC = b"\x89MCAP0\r\n"
 FRAMES = 6
 BOMB_BYTES = 1_500_000_000
 """What the bomb chunk inflates to: 1.5 GB, from 46 kB of zstd or 6 MB of lz4."""
-PEAK_MB = 1500
-
-
-def assert_within_memory(peak_mb: float) -> None:
-    """The command's peak is under PEAK_MB. A child's rusage starts from the peak of the process that spawned it
-    (vfork and exec keep it), so a failure also gives this test process's own peak."""
-    own_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    assert peak_mb < PEAK_MB, f"peak {peak_mb:.0f} MB (this test process itself peaked at {own_mb:.0f} MB)"
 
 
 # ---- crafting ---------------------------------------------------------------------------------------------------
@@ -158,53 +148,23 @@ def _message_index_length_at(body: bytes) -> int:
     return 36 + struct.unpack_from("<I", body, 32)[0]
 
 
-def write_messages(path: Path, frames: list[RGBDFrame], rgb: Callable[[int, CompressedImage], bytes]) -> Path:
-    """The frames written through the writer's public API, frame k's JPEG bytes replaced by rgb(k, message)."""
+def write_edited(path: Path, frames: list[RGBDFrame], edit: Callable[[int, str, object], None]) -> Path:
+    """`frames` written message by message, each message of frame k given to `edit(k, topic, message)` first."""
     with RecordingWriter(path) as writer:
         for k, frame in enumerate(frames):
             for topic, message in encode_frame(frame):
-                if topic == RGB_TOPIC:
-                    message.data = rgb(k, message)
+                edit(k, topic, message)
                 writer.write_message(topic, message, frame.timestamp_ns)
             writer.flush()
     return path
 
 
-def forged_jpeg(width: int, height: int) -> bytes:
-    """A real 8x8 JPEG whose frame header (SOF0) claims `width` x `height`."""
-    ok, encoded = cv2.imencode(".jpg", np.full((8, 8, 3), 128, np.uint8))
-    data = bytearray(encoded.tobytes())
-    sof = data.index(b"\xff\xc0")
-    struct.pack_into(">HH", data, sof + 5, height, width)
-    return bytes(data)
-
-
-def lines(stderr: str) -> list[str]:
-    """The lines of stderr, less the progress bars (tqdm's "12%|" redraws) and blank ones."""
-    pieces = (piece.strip() for piece in stderr.replace("\r", "\n").split("\n"))
-    return [piece for piece in pieces if piece and not re.search(r"\d+%\|", piece)]
-
-
-def assert_warned(result, *fragments: str) -> str:
-    """Exit 0 and one warning line on stderr holding every fragment, no traceback; returns the line."""
-    assert result.returncode == 0, result.stderr
-    assert "Traceback" not in result.stderr
-    warnings = lines(result.stderr)
-    assert len(warnings) == 1, result.stderr
-    for fragment in fragments:
-        assert fragment in warnings[0], warnings[0]
-    return warnings[0]
-
-
-def assert_one_error_line(result, *fragments: str) -> str:
-    """Exit 2 and one error line on stderr (beside any progress bar) holding every fragment, no traceback."""
-    assert result.returncode == 2, result.stderr
-    assert "Traceback" not in result.stderr
-    errors = lines(result.stderr)
-    assert len(errors) == 1, result.stderr
-    for fragment in fragments:
-        assert fragment in errors[0], errors[0]
-    return errors[0]
+def write_messages(path: Path, frames: list[RGBDFrame], rgb: Callable[[int, CompressedImage], bytes]) -> Path:
+    """`frames` written message by message, frame k's colour image data replaced by `rgb(k, message)`."""
+    def edit(k: int, topic: str, message) -> None:
+        if topic == RGB_TOPIC:
+            message.data = rgb(k, message)
+    return write_edited(path, frames, edit)
 
 
 @pytest.fixture(scope="module")
@@ -241,7 +201,7 @@ def test_info_on_a_decompression_bomb_skips_that_chunk_and_says_so(bombs, name):
     path = bombs[name]
     bomb_at = _chunk_offsets(path)[2] if name.endswith("indexed") else None
     result, peak_mb = t4t_ar_peak("info", str(path), "--json")
-    line = assert_warned(result, str(path), "is damaged; recovered 5 frames", "256 MiB")
+    line = assert_one_line(result, 0, str(path), "is damaged; recovered 5 frames", "256 MiB")
     assert_within_memory(peak_mb)
     if bomb_at is not None:
         assert f"at offset {bomb_at}" in line
@@ -252,7 +212,7 @@ def test_info_on_a_decompression_bomb_skips_that_chunk_and_says_so(bombs, name):
 @pytest.mark.parametrize("name", ["zstd-cut", "lz4-indexed"])
 def test_export_of_a_decompression_bomb_writes_the_other_frames(bombs, name, tmp_path):
     result, peak_mb = t4t_ar_peak("export", str(bombs[name]), "--frames", str(tmp_path / "frames"))
-    assert_warned(result, str(bombs[name]), "exporting the 5 frames recovered")
+    assert_one_line(result, 0, str(bombs[name]), "exporting the 5 frames recovered")
     assert_within_memory(peak_mb)
     assert len(list((tmp_path / "frames").iterdir())) == FRAMES - 1
 
@@ -261,7 +221,7 @@ def test_a_bomb_that_understates_its_size_is_refused_while_inflating(bombs, tmp_
     path = bombs["zstd-lying"]
     offset = _chunk_offsets(path)[2]
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_one_error_line(result, str(path), f"chunk at offset {offset}", "inflates to more than the",
+    assert_one_line(result, 2, str(path), f"chunk at offset {offset}", "inflates to more than the",
                           "bytes it declares")
     assert_within_memory(peak_mb)
     with RecordingReader(path) as reader:  # the frames around it read as before
@@ -274,7 +234,7 @@ def test_chunks_just_under_the_cap_are_read_and_not_all_kept(plain, tmp_path):
     path = _rewritten(plain, tmp_path / "large.mcap",
                       lambda k, c: bomb(c, "zstd", size=250_000_000, message_at=c.message_start_time), summary=False)
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_warned(result, str(path), f"exporting the {FRAMES} frames recovered")
+    assert_one_line(result, 0, str(path), f"exporting the {FRAMES} frames recovered")
     assert_within_memory(peak_mb)
     assert len(list((tmp_path / "frames").iterdir())) == FRAMES
 
@@ -297,10 +257,10 @@ def test_a_forged_jpeg_in_a_recording_is_one_line(tmp_path, forged, fragments):
     frames = [make_frame(i) for i in range(3)]
     path = write_messages(tmp_path / "forged.mcap", frames, lambda k, m: forged if k == 1 else m.data)
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_one_error_line(result, str(path), *fragments)
+    assert_one_line(result, 2, str(path), *fragments)
     assert_within_memory(peak_mb)
     run, peak_mb = t4t_ar_peak("run", str(path), "--segmenter", "oracle", "-o", str(tmp_path / "run.mcap"))
-    assert_one_error_line(run, str(path), *fragments)
+    assert_one_line(run, 2, str(path), *fragments)
     assert_within_memory(peak_mb)
 
 
@@ -313,40 +273,32 @@ def test_a_forged_overlay_is_one_line(tmp_path):
             writer.write_message("/overlay", CompressedImage(data=forged_jpeg(30000, 30000), format="jpeg"),
                                  frame.timestamp_ns)
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_one_error_line(result, str(path), "the overlay (jpeg) is 30000x30000", "more than the 40000000 pixels")
+    assert_one_line(result, 2, str(path), "the overlay (jpeg) is 30000x30000", "more than the 40000000 pixels")
     assert_within_memory(peak_mb)
 
 
 def test_a_consistent_but_huge_image_is_refused_by_the_pixel_cap(tmp_path):
     # calibration and JPEG agree on 8000x6000 (48 Mpx), over the 40 Mpx cap
-    frames = [make_frame(i) for i in range(2)]
-    path = tmp_path / "huge.mcap"
-    with RecordingWriter(path) as writer:
-        for frame in frames:
-            for topic, message in encode_frame(frame):
-                if topic == RGB_TOPIC:
-                    message.data = forged_jpeg(8000, 6000)
-                elif topic == "/camera/calibration":
-                    message.width, message.height = 8000, 6000
-                writer.write_message(topic, message, frame.timestamp_ns)
-            writer.flush()
+    def edit(k: int, topic: str, message) -> None:
+        if topic == RGB_TOPIC:
+            message.data = forged_jpeg(8000, 6000)
+        elif topic == "/camera/calibration":
+            message.width, message.height = 8000, 6000
+
+    path = write_edited(tmp_path / "huge.mcap", [make_frame(i) for i in range(2)], edit)
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_one_error_line(result, str(path), "frame 0", "8000x6000", "40000000")
+    assert_one_line(result, 2, str(path), "frame 0", "8000x6000", "40000000")
     assert_within_memory(peak_mb)
 
 
 def test_raw_depth_larger_than_its_data_is_one_line(tmp_path):
-    frames = [make_frame(i) for i in range(2)]
-    path = tmp_path / "depth.mcap"
-    with RecordingWriter(path) as writer:
-        for frame in frames:
-            for topic, message in encode_frame(frame):
-                if topic == "/camera/depth":
-                    message.width, message.height, message.step = 100_000, 100_000, 200_000
-                writer.write_message(topic, message, frame.timestamp_ns)
-            writer.flush()
+    def edit(k: int, topic: str, message) -> None:
+        if topic == "/camera/depth":
+            message.width, message.height, message.step = 100_000, 100_000, 200_000
+
+    path = write_edited(tmp_path / "depth.mcap", [make_frame(i) for i in range(2)], edit)
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_one_error_line(result, str(path), "frame 0", "100000x100000")
+    assert_one_line(result, 2, str(path), "frame 0", "100000x100000")
     assert_within_memory(peak_mb)
 
 
@@ -423,7 +375,7 @@ CHUNK_INDEX, METADATA_INDEX = 0x08, 0x0D
 def test_absurd_index_lengths_and_offsets_fall_back_to_a_scan(plain, tmp_path, what, opcode, field, value):
     path = _patched_index(plain, tmp_path / "index.mcap", opcode, field, value)
     result, peak_mb = t4t_ar_peak("info", str(path), "--json")
-    assert_warned(result, str(path), f"recovered {FRAMES} frames", "read by scanning since")
+    assert_one_line(result, 0, str(path), f"recovered {FRAMES} frames", "read by scanning since")
     assert_within_memory(peak_mb)
     assert json.loads(result.stdout)["frames"] == FRAMES
 
@@ -446,7 +398,7 @@ def test_a_footer_pointing_past_the_file_and_a_summary_record_of_2_62_bytes(plai
     path = tmp_path / "summary.mcap"
     path.write_bytes(_with_summary_crc(data))
     result, peak_mb = t4t_ar_peak("info", str(path))
-    assert_warned(result, str(path), f"recovered {FRAMES} frames")
+    assert_one_line(result, 0, str(path), f"recovered {FRAMES} frames")
     assert_within_memory(peak_mb)
 
 
@@ -462,5 +414,5 @@ def test_a_message_claiming_2_64_bytes_in_a_chunk_loses_only_that_chunk(plain, t
 
     path = _rewritten(plain, tmp_path / "message.mcap", grown, summary=False)
     result, peak_mb = t4t_ar_peak("info", str(path))
-    assert_warned(result, str(path), f"recovered {FRAMES - 1} frames", "damaged chunk")
+    assert_one_line(result, 0, str(path), f"recovered {FRAMES - 1} frames", "damaged chunk")
     assert_within_memory(peak_mb)

@@ -8,8 +8,6 @@ itself is checked on real images of several sizes.
 from __future__ import annotations
 
 import json
-import re
-import resource
 import struct
 
 import cv2
@@ -17,52 +15,9 @@ import numpy as np
 import pytest
 
 from cli_runner import assert_user_error, t4t_ar, t4t_ar_peak
+from hostile_files import assert_one_line, assert_within_memory, forged_jpeg, forged_png
 from folder_fixtures import HEIGHT, WIDTH, colour_image, depth_units, write_plain, write_tum
 from t4t_ar.image_header import MAX_IMAGE_PIXELS, ImageHeaderError, checked_size, image_size
-
-PEAK_MB = 1500
-
-
-def assert_within_memory(peak_mb: float) -> None:
-    """The command's peak is under PEAK_MB. A child's rusage starts from the peak of the process that spawned it
-    (vfork and exec keep it), so a failure also gives this test process's own peak."""
-    own_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    assert peak_mb < PEAK_MB, f"peak {peak_mb:.0f} MB (this test process itself peaked at {own_mb:.0f} MB)"
-
-
-def lines(stderr: str) -> list[str]:
-    """The lines of stderr, less the progress bars (tqdm's "12%|" redraws) and blank ones."""
-    pieces = (piece.strip() for piece in stderr.replace("\r", "\n").split("\n"))
-    return [piece for piece in pieces if piece and not re.search(r"\d+%\|", piece)]
-
-
-def assert_one_line(result, status: int, *fragments: str) -> str:
-    """Exit `status` and one line on stderr (beside any progress bar) holding every fragment, no traceback."""
-    assert result.returncode == status, result.stderr
-    assert "Traceback" not in result.stderr
-    found = lines(result.stderr)
-    assert len(found) == 1, result.stderr
-    for fragment in fragments:
-        assert fragment in found[0], found[0]
-    return found[0]
-
-
-def forged_jpeg(width: int, height: int) -> bytes:
-    """A real 8x8 JPEG whose frame header (SOF0) claims `width` x `height`."""
-    ok, encoded = cv2.imencode(".jpg", np.full((8, 8, 3), 128, np.uint8))
-    data = bytearray(encoded.tobytes())
-    sof = data.index(b"\xff\xc0")
-    struct.pack_into(">HH", data, sof + 5, height, width)
-    return bytes(data)
-
-
-def forged_png(image: np.ndarray, width: int, height: int) -> bytes:
-    """A real PNG of `image` whose IHDR claims `width` x `height` (its CRC left as it was: decoders check it late)."""
-    ok, encoded = cv2.imencode(".png", image)
-    data = bytearray(encoded.tobytes())
-    struct.pack_into(">II", data, 16, width, height)
-    return bytes(data)
-
 
 # ---- the header reader ------------------------------------------------------------------------------------------
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 
 from t4t_ar.classes import TRANS10K_CLASSES
 from t4t_ar.perception.guidance import SPEECH
