@@ -10,12 +10,17 @@ from mcap.records import Channel, Schema
 
 @dataclass(frozen=True)
 class Block:
-    """A chunk (or a message outside chunks) in the data section, with its messages' log times by channel id."""
+    """A chunk (or a message outside chunks) in the data section, with its messages' log times by channel id.
+
+    A chunk a scan found damaged has no times but `damage` (why, one sentence) and, when its own header places it
+    between its neighbours, `lost_ns`: the time of the frame it held."""
 
     offset: int
     length: int
     is_chunk: bool
     times: dict[int, tuple[int, ...]]
+    damage: str | None = None
+    lost_ns: int | None = None
 
     @property
     def start_ns(self) -> int:

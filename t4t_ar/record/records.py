@@ -29,6 +29,12 @@ CAP_TEXT = f"{MAX_CHUNK_BYTES // 2**20} MiB"
 FIRST_USER_OPCODE = 0x80
 """Opcodes from 0x80 up are the MCAP spec's user-defined records, which a reader skips."""
 KNOWN_OPCODES = frozenset(int(opcode) for opcode in Opcode)
+_CHUNK_FIXED = 8 + 8 + 8 + 4 + 4
+"""A chunk's body: start and end time, uncompressed size, CRC, the compression's length; its name, records length."""
+_COMPRESSIONS = (b"", b"zstd", b"lz4")
+_COMPRESSION_LENGTHS = {len(name) for name in _COMPRESSIONS}
+CHUNK_HEAD = PREFIX_SIZE + _CHUNK_FIXED + 4 + 8
+"""The most bytes `chunk_extent` reads: the prefix and a chunk's fields up to its records."""
 
 
 class DamagedRecord(Exception):
@@ -86,13 +92,35 @@ def check_length(opcode: int, length: int, offset: int) -> None:
 
 def parse(opcode: int, body: bytes, offset: int) -> McapRecord:
     """The record of one opcode and body, parsed by the mcap library."""
+    return parse_counted(opcode, body, offset)[0]
+
+
+def parse_counted(opcode: int, body: bytes, offset: int) -> tuple[McapRecord, int]:
+    """The record of one opcode and body, and how many bytes of the body its fields took (a message: all)."""
     data = ReadDataStream(BytesIO(body))
     try:
         if opcode == Opcode.MESSAGE:
-            return Message.read(data, len(body))
-        return _RECORD_TYPES[opcode].read(data)
+            return Message.read(data, len(body)), len(body)
+        return _RECORD_TYPES[opcode].read(data), data.count
     except Exception as error:  # a damaged body fails in struct, utf-8 or EOF checks alike; all mean damage
         raise DamagedRecord(f"an unreadable {opcode_name(opcode)} at offset {offset} ({error or type(error).__name__})")
+
+
+def chunk_extent(data: bytes, at: int) -> tuple[int, int] | None:
+    """(body length, uncompressed CRC) that the fields of a chunk record starting at `at` in `data` imply, or None
+    when they are not a chunk's: the opcode, a compression of "", "zstd" or "lz4", and a records length. `data`
+    needs CHUNK_HEAD bytes from `at`, or the rest of the file."""
+    head = data[at: at + CHUNK_HEAD]
+    fixed = PREFIX_SIZE + _CHUNK_FIXED
+    if len(head) < fixed or head[0] != Opcode.CHUNK:
+        return None
+    crc, name_length = struct.unpack_from("<II", head, PREFIX_SIZE + 24)
+    if name_length not in _COMPRESSION_LENGTHS or len(head) < fixed + name_length + 8:
+        return None
+    if head[fixed: fixed + name_length] not in _COMPRESSIONS:
+        return None
+    (records_length,) = struct.unpack_from("<Q", head, fixed + name_length)
+    return _CHUNK_FIXED + name_length + 8 + records_length, crc
 
 
 def chunk_records(chunk: Chunk, offset: int) -> list[McapRecord]:

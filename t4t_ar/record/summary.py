@@ -138,9 +138,25 @@ def _chunk_times(stream: BinaryIO, index: ChunkIndex, data_end: int) -> dict[int
     if index.message_index_length and index.message_index_offsets:
         start = min(index.message_index_offsets.values())
         indexes: list[MessageIndex] = read_message_indexes(stream, start, index.message_index_length, data_end)
+        _check_message_indexes(indexes, index)
         return {record.channel_id: tuple(t for t, _ in record.records) for record in indexes}
     times: dict[int, list[int]] = {}
     for record in read_block_records(stream, index.chunk_start_offset, True, data_end):
         if isinstance(record, Message):
             times.setdefault(record.channel_id, []).append(record.log_time)
     return {channel_id: tuple(found) for channel_id, found in times.items()}
+
+
+def _check_message_indexes(indexes: list[MessageIndex], index: ChunkIndex) -> None:
+    """DamagedRecord unless the message indexes name the chunk's channels, once each, with times inside the chunk's
+    and offsets inside its records: a flipped bit there would misplace a frame that is intact."""
+    where = f"the message indexes of the chunk at offset {index.chunk_start_offset}"
+    channels = [record.channel_id for record in indexes]
+    if sorted(channels) != sorted(index.message_index_offsets):
+        raise DamagedRecord(f"{where} do not name the channels its chunk index does")
+    for record in indexes:
+        for time_ns, offset in record.records:
+            if not index.message_start_time <= time_ns <= index.message_end_time:
+                raise DamagedRecord(f"{where} place a message outside the chunk's times")
+            if offset >= index.uncompressed_size:
+                raise DamagedRecord(f"{where} place a message past the chunk's end")

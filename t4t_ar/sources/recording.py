@@ -11,7 +11,7 @@ from t4t_ar.sources.base import FrameSource, SourceError
 
 
 class RecordingSource(FrameSource):
-    """The frames of a t4t-ar recording, in order; a damaged file yields what could be recovered."""
+    """The frames of a t4t-ar recording, in order; a damaged file yields every frame that can be read."""
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
@@ -19,9 +19,17 @@ class RecordingSource(FrameSource):
             self._reader = RecordingReader(self.path)
         except RecordingError as error:
             raise SourceError(str(error)) from None
-        if len(self._reader) == 0:
+        try:
+            if len(self._reader) == 0:
+                raise SourceError(f"{self.path}: the recording holds no camera frames")
+            if self._reader.first_readable() is None:
+                self._reader.damage_report()  # raises: no frame can be read
+        except RecordingError as error:
             self._reader.close()
-            raise SourceError(f"{self.path}: the recording holds no camera frames")
+            raise SourceError(str(error)) from None
+        except BaseException:
+            self._reader.close()
+            raise
 
     @property
     def description(self) -> str:
@@ -36,6 +44,17 @@ class RecordingSource(FrameSource):
     def recovered(self) -> bool:
         """True when the file was damaged and read by scanning."""
         return self._reader.recovered
+
+    def read(self, index: int) -> RGBDFrame:
+        """Frame `index`; SourceError naming it when it is damaged (a run skips it and says so)."""
+        try:
+            return self._reader.frame(index)
+        except RecordingError as error:
+            raise SourceError(str(error)) from None
+
+    def damage_report(self, since_open: bool = False) -> str | None:
+        """One line naming the frames skipped as damaged so far, None when none was (see RecordingReader)."""
+        return self._reader.damage_report(since_open)
 
     def __iter__(self) -> Iterator[RGBDFrame]:
         return iter(self._reader)

@@ -152,19 +152,27 @@ class TimelineLoader:
             self.done.set()
 
     def _read_messages(self, reader: RecordingReader) -> None:
-        timeline = self.timeline
+        """Poses, events, audio and clouds; the reader skips damaged chunks, and a message that is malformed is
+        skipped here, so that the rest of the timeline still fills."""
         for topic, time_ns, message in reader.messages((TF_TOPIC, GUIDANCE_EVENTS_TOPIC, AUDIO_TOPIC, POINTS_TOPIC)):
             if self._stop.is_set():
                 return
-            frame = timeline.frame_at(time_ns)
-            if topic == TF_TOPIC:
-                timeline.add_pose(frame, decode_pose(message).world_from_camera)
-            elif topic == GUIDANCE_EVENTS_TOPIC:
-                timeline.add_event(frame, decode_event(message, time_ns))
-            elif topic == AUDIO_TOPIC:
-                timeline.add_clip(TimedClip(frame, time_ns, decode_audio(message)))
-            else:
-                timeline.add_cloud(decode_points(message))
+            try:
+                self._add(topic, time_ns, message)
+            except RecordingError as error:
+                reader.mark_damaged(time_ns, str(error))
+
+    def _add(self, topic: str, time_ns: int, message) -> None:
+        timeline = self.timeline
+        frame = timeline.frame_at(time_ns)
+        if topic == TF_TOPIC:
+            timeline.add_pose(frame, decode_pose(message).world_from_camera)
+        elif topic == GUIDANCE_EVENTS_TOPIC:
+            timeline.add_event(frame, decode_event(message, time_ns))
+        elif topic == AUDIO_TOPIC:
+            timeline.add_clip(TimedClip(frame, time_ns, decode_audio(message)))
+        else:
+            timeline.add_cloud(decode_points(message))
 
     def _map_depth(self, reader: RecordingReader) -> None:
         for index in range(len(reader)):

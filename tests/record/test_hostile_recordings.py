@@ -217,11 +217,11 @@ def test_export_of_a_decompression_bomb_writes_the_other_frames(bombs, name, tmp
     assert len(list((tmp_path / "frames").iterdir())) == FRAMES - 1
 
 
-def test_a_bomb_that_understates_its_size_is_refused_while_inflating(bombs, tmp_path):
+def test_a_bomb_that_understates_its_size_is_skipped_while_inflating(bombs, tmp_path):
     path = bombs["zstd-lying"]
     offset = _chunk_offsets(path)[2]
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_one_line(result, 2, str(path), f"chunk at offset {offset}", "inflates to more than the",
+    assert_one_line(result, 0, str(path), f"chunk at offset {offset}", "inflates to more than the",
                           "bytes it declares")
     assert_within_memory(peak_mb)
     with RecordingReader(path) as reader:  # the frames around it read as before
@@ -253,14 +253,15 @@ def test_the_cap_is_256_mib():
     (b"\xff\xd8\xff\xe0\x00", ["frame 1", "JPEG"]),
     (b"GIF89a" + bytes(40), ["frame 1", "not a PNG or JPEG"]),
 ])
-def test_a_forged_jpeg_in_a_recording_is_one_line(tmp_path, forged, fragments):
+def test_a_forged_jpeg_in_a_recording_costs_that_frame_with_one_warning(tmp_path, forged, fragments):
     frames = [make_frame(i) for i in range(3)]
     path = write_messages(tmp_path / "forged.mcap", frames, lambda k, m: forged if k == 1 else m.data)
     result, peak_mb = t4t_ar_peak("export", str(path), "--frames", str(tmp_path / "frames"))
-    assert_one_line(result, 2, str(path), *fragments)
+    assert_one_line(result, 0, str(path), *fragments)
     assert_within_memory(peak_mb)
+    assert len(list((tmp_path / "frames").glob("frame_*.png"))) == 2  # the frames around it are kept
     run, peak_mb = t4t_ar_peak("run", str(path), "--segmenter", "oracle", "-o", str(tmp_path / "run.mcap"))
-    assert_one_line(run, 2, str(path), *fragments)
+    assert_one_line(run, 0, str(path), *fragments)
     assert_within_memory(peak_mb)
 
 

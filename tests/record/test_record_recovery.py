@@ -199,7 +199,7 @@ def test_a_flipped_byte_in_a_truncated_file_skips_that_chunk_and_says_so(recordi
     assert [f.timestamp_ns for f in read] == [f.timestamp_ns for k, f in enumerate(frames) if k != 4]
 
 
-def test_a_damaged_message_index_loses_that_frame_and_says_so(recording: Path, frames: list[RGBDFrame],
+def test_a_damaged_message_index_costs_no_frame_and_is_said(recording: Path, frames: list[RGBDFrame],
                                                                tmp_path: Path) -> None:
     start, _ = chunk_spans(recording)[2]
     with open(recording, "rb") as stream:
@@ -211,8 +211,8 @@ def test_a_damaged_message_index_loses_that_frame_and_says_so(recording: Path, f
     with RecordingReader(path) as reader:
         read = list(reader)
         info = reader.info()
-    assert [f.timestamp_ns for f in read] == [f.timestamp_ns for k, f in enumerate(frames) if k != 2]
-    assert "1 colour image without depth" in info.lost
+    assert [f.timestamp_ns for f in read] == [f.timestamp_ns for f in frames]  # read by scanning instead
+    assert info.recovered and "message indexes" in info.lost
 
 
 def test_a_damaged_summary_is_read_by_scanning(recording: Path, frames: list[RGBDFrame], tmp_path: Path) -> None:
