@@ -55,7 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true", help="print JSON")
     export = model_commands.add_parser("export", help="write the model as ONNX, one output per head")
     _add_model_arguments(export)
-    export.add_argument("--weights", help="checkpoint to load first (official, ImageNet PVT or t4t-ar)")
+    export.add_argument("--weights", help="checkpoint to export (official, ImageNet PVT or t4t-ar; default: the "
+                        "bundled demo weights, in their own variant and heads); 'random': an untrained network, "
+                        "marked as such")
     export.add_argument("-o", "--output", required=True, help="the .onnx file to write")
 
     bench = commands.add_parser("bench", help="time the model on this machine's backends")
@@ -112,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     evaluate = commands.add_parser("eval", help="pixel accuracy, mIoU and per-class IoU of weights on a dataset")
     evaluate.add_argument("--weights", help="checkpoint (default: the bundled demo weights)")
+    evaluate.add_argument("--allow-untrained", action="store_true",
+                          help="evaluate ImageNet encoder weights alone (their decoder untrained)")
     evaluate.add_argument("--dataset", required=True, choices=("trans10k", "stanford2d3d", "synthetic"))
     evaluate.add_argument("--root", help="dataset root (a synthetic cache for synthetic; default: rendered now)")
     evaluate.add_argument("--split", help="split (default: test)")
@@ -135,6 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
     info.add_argument("recording", metavar="FILE.mcap")
     info.add_argument("--json", action="store_true", help="print JSON")
+    info.add_argument("--check", action="store_true",
+                      help="read every chunk and frame, and list the frames that are damaged")
     return parser
 
 
@@ -181,15 +187,32 @@ def cmd_model_info(args: argparse.Namespace) -> None:
 
 
 def cmd_model_export(args: argparse.Namespace) -> None:
-    from t4t_ar.model import load_checkpoint
     from t4t_ar.model.onnx import export_onnx
 
-    model = _build(args)
-    if args.weights:
-        load_checkpoint(model, args.weights)
+    model, trained = _export_model(args)
     print(f"exporting Trans4Trans-{model.variant} ({', '.join(model.head_names)}) at {args.size}...", file=sys.stderr)
-    path = export_onnx(model, args.output, args.size)
+    path = export_onnx(model, args.output, args.size, trained)
     print(f"wrote {path} (input 'image' 1x3x{args.size}x{args.size}; outputs {', '.join(model.head_names)})")
+
+
+def _export_model(args: argparse.Namespace):
+    """The model `model export` writes and whether it is trained; an untrained one is announced loudly."""
+    from t4t_ar.model import load_checkpoint
+    from t4t_ar.model.weights import load_model
+
+    if args.weights is None:
+        _build(args)  # the size's own checks
+        return load_model(None)[0], True
+    model = _build(args)
+    if args.weights == "random":
+        print("t4t-ar: warning: --weights random: this network has never been trained and finds nothing real; "
+              "the file is marked untrained, and run refuses it without --allow-untrained", file=sys.stderr)
+        return model, False
+    if load_checkpoint(model, args.weights).get("encoder_only"):
+        print(f"t4t-ar: warning: {terminal_safe(args.weights)} holds ImageNet encoder weights only: the decoder is "
+              "untrained, and the file is marked so", file=sys.stderr)
+        return model, False
+    return model, True
 
 
 def cmd_bench(args: argparse.Namespace) -> None:
@@ -220,23 +243,24 @@ def cmd_bench(args: argparse.Namespace) -> None:
         print(f"  onnxruntime / torch time: {ratio:.2f}")
 
 
-def cmd_record(args: argparse.Namespace) -> None:
+def cmd_record(args: argparse.Namespace) -> int:
+    from t4t_ar.outputs import source_inputs
     from t4t_ar.sources import open_source
 
-    output = _output_path(args)
+    output = _output_path(args, source_inputs(args.source))
     source = open_source(args.source, frames=args.frames, seed=args.seed, depth_scale=args.depth_scale,
                          glass_depth=args.glass_depth)
-    _record(source, output)
+    return _record(source, output)
 
 
-def cmd_synth(args: argparse.Namespace) -> None:
+def cmd_synth(args: argparse.Namespace) -> int:
     from t4t_ar.sources import SYNTHETIC_PREFIX, open_source
 
     output = _output_path(args)
     width, height = _parse_size(args.size)
     source = open_source(SYNTHETIC_PREFIX + args.scene, frames=args.frames, seed=args.seed,
                          glass_depth=args.glass_depth, size=(width, height))
-    _record(source, output)
+    return _record(source, output)
 
 
 def _parse_size(text: str, one_side: bool = False) -> tuple[int, int]:
@@ -250,8 +274,8 @@ def _parse_size(text: str, one_side: bool = False) -> tuple[int, int]:
     return int(width), int(height)
 
 
-def _output_path(args: argparse.Namespace) -> Path:
-    return recording_path(args.output, args.force)
+def _output_path(args: argparse.Namespace, inputs: Sequence[Path] = ()) -> Path:
+    return recording_path(args.output, args.force, inputs)
 
 
 def read_recording(name: str, doing: str) -> RecordingReader:
@@ -263,57 +287,89 @@ def read_recording(name: str, doing: str) -> RecordingReader:
     if not path.is_file():
         raise UserError(f"{path}: no such recording")
     reader = RecordingReader(path)
-    if len(reader) == 0:
+    try:
+        if len(reader) == 0:
+            raise UserError(f"{path}: holds no t4t-ar camera frames (is it a recording of another program?)")
+        recovered = len(reader) - len(reader.damaged)
+        if reader.first_readable() is None:
+            reader.damage_report()  # raises: no frame can be read
+    except BaseException:
         reader.close()
-        raise UserError(f"{path}: holds no t4t-ar camera frames (is it a recording of another program?)")
+        raise
     if reader.recovered:
-        print(f"t4t-ar: warning: {terminal_safe(path)} is damaged; {doing} the {len(reader)} frames recovered",
+        print(f"t4t-ar: warning: {terminal_safe(path)} is damaged; {doing} the {recovered} frames recovered",
               file=sys.stderr)
     return reader
 
 
-def recording_path(name: str, force: bool) -> Path:
-    """The recording a command may write: a .mcap, in a folder that exists, replaced only with --force."""
+def report_damage(recording, since_open: bool = False) -> None:
+    """The last line of a command that read a recording (a RecordingReader or a source): a warning naming the frames
+    it skipped as damaged (`since_open`: not those the opening warning covered), if any; RecordingError when it could
+    read none."""
+    inner = getattr(recording, "source", recording)  # a LimitedSource's own source
+    damage_report = getattr(inner, "damage_report", None)
+    report = None if damage_report is None else damage_report(since_open)
+    if report is not None:
+        print(f"t4t-ar: warning: {terminal_safe(report)}", file=sys.stderr)
+
+
+def recording_path(name: str, force: bool, inputs: Sequence[str | Path | None] = ()) -> Path:
+    """The recording a command may write: a .mcap, in a folder that exists, never one of `inputs`, and replacing
+    a file (or the frames kept in its NAME.partial.mcap) only with --force."""
+    from t4t_ar.outputs import partial_name, refuse_overwriting_inputs
+
     output = Path(name)
     if output.suffix.lower() != ".mcap":
         raise UserError(f"{output}: a recording's name must end in .mcap")
+    refuse_overwriting_inputs([output], inputs)
     if output.exists() and not force:
         raise UserError(f"{output}: already exists (pass --force to replace it)")
+    if partial_name(output).exists() and not force:
+        raise UserError(f"{partial_name(output)}: already exists, frames kept from a run cut short "
+                        "(move it away, or pass --force to replace it)")
     if not output.parent.is_dir():
         raise UserError(f"{output.parent}: no such folder for the recording")
     return output
 
 
-def _record(source, output: Path) -> None:
-    """Write every frame of `source` to `output` with a progress bar; an interruption keeps what was written."""
+def _record(source, output: Path) -> int:
+    """Write every frame of `source` to `output` with a progress bar; cut short, it keeps what was written."""
     from tqdm import tqdm
 
-    from t4t_ar.record import RecordingWriter
+    from t4t_ar.outputs import WriteFailed, live_recording
 
-    written = 0
-    with source, RecordingWriter(output, metadata={"source": source.description}) as writer:
-        try:
-            for frame in tqdm(source, total=source.length, unit="frame", desc=output.name, file=sys.stderr):
+    try:
+        with source, live_recording(output, {"source": source.description}) as writer, \
+                tqdm(total=source.length, unit="frame", desc=output.name, file=sys.stderr) as bar:
+            for frame in source:
                 writer.write_frame(frame)
-                written += 1
-        except KeyboardInterrupt:
-            print(f"t4t-ar: interrupted; {output} keeps the {written} frames written", file=sys.stderr)
-            raise
-    print(f"wrote {output}: {written} frames from {source.description}")
+                bar.update()
+    except WriteFailed as failure:
+        print(f"t4t-ar: error: {failure}", file=sys.stderr)
+        return 1
+    if writer.frames == 0:
+        raise UserError(f"{source.description}: no frames")
+    print(f"wrote {output}: {writer.frames} frames from {source.description}")
+    report_damage(source)  # a recording's damaged frames, skipped
+    return 0
 
 
 def cmd_info(args: argparse.Namespace) -> None:
-    from t4t_ar.record import read_info
+    from t4t_ar.record import RecordingReader
 
     path = Path(args.recording)
     if not path.is_file():
         raise UserError(f"{path}: no such recording")
-    info = read_info(path)
-    if info.recovered and info.frames == 0:
-        raise UserError(f"{path}: damaged, and no complete frame could be recovered ({info.lost})")
-    if info.recovered:
-        print(terminal_safe(f"t4t-ar: warning: {path} is damaged; recovered {info.frames} frames ({info.lost})"),
-              file=sys.stderr)
+    with RecordingReader(path) as reader:
+        if args.check:
+            reader.check()
+        info, total = reader.info(), len(reader)
+    if info.frames == 0 and (info.recovered or info.damaged):
+        why = info.damaged[0].reason if info.damaged else info.lost
+        raise UserError(f"{path}: damaged, and no complete frame could be recovered ({why})")
+    warning = _info_warning(info, total)
+    if warning is not None:
+        print(terminal_safe(f"t4t-ar: warning: {warning}"), file=sys.stderr)
     if args.json:
         print(json.dumps(info.as_dict(), indent=2))
         return
@@ -333,10 +389,35 @@ def _describe_recording(info) -> str:
     lines.append(f"  guidance    {'yes' if info.has_guidance else 'no'}; audio {'yes' if info.has_audio else 'no'}")
     if info.recovered:
         lines.append(f"  damaged     recovered by scanning; lost {info.lost}")
+    if info.checked:
+        lines.append(f"  checked     {_checked_text(info)}")
     lines.append("  topics")
     width = max((len(topic) for topic in info.topics), default=0)
     lines.extend(f"    {topic:<{width}}  {count}" for topic, count in sorted(info.topics.items()))
     return "\n".join(lines)
+
+
+def _info_warning(info, total: int) -> str | None:
+    """The one warning line of `info`: what a scan recovered, what a check found damaged, or no frames at all."""
+    from t4t_ar.record.info import damage_line
+
+    parts = [f"recovered {info.frames} frames ({info.lost})"] if info.recovered else []
+    if info.checked and info.damaged:
+        parts.append(damage_line(info.damaged, total))
+    if parts:
+        return f"{info.path} is damaged; {'; '.join(parts)}"
+    if total == 0:
+        return f"{info.path} holds no t4t-ar camera frames (is it a recording of another program?)"
+    return None
+
+
+def _checked_text(info) -> str:
+    """What `info --check` found, for the description."""
+    from t4t_ar.record.info import frame_ranges
+
+    if not info.damaged:
+        return f"all {info.frames} frames read"
+    return f"{info.frames} of {info.frames + len(info.damaged)} frames read; damaged: {frame_ranges(info.damaged)}"
 
 
 def cmd_palette_list(_args: argparse.Namespace) -> None:
@@ -412,15 +493,30 @@ def _preview_input(args: argparse.Namespace):
         with RecordingReader(source) as reader:
             if len(reader) == 0:
                 raise UserError(f"{source}: the recording holds no frames")
-            index = len(reader) // 2 if args.frame is None else args.frame
+            index = _readable_near(reader, len(reader) // 2) if args.frame is None else args.frame
             if not 0 <= index < len(reader):
                 raise UserError(f"--frame {index}: {source} has frames 0 to {len(reader) - 1}")
             frame = reader.frame(index)
+            report_damage(reader)  # the damaged frames passed over to find a readable one
         if not frame.labels:
             raise UserError(f"{source}: frame {index} has no labels to draw (record one with labels, e.g. t4t-ar synth)")
         return frame.rgb, frame.labels, frame.depth
     rgb, labels = read_image_with_labels(source, args.labels, args.general_labels)
     return rgb, labels, None
+
+
+def _readable_near(reader, middle: int) -> int:
+    """The first frame from `middle` on that can be read, else the last before it; RecordingError if none can."""
+    from t4t_ar.record import RecordingError
+
+    for index in (*range(middle, len(reader)), *range(middle - 1, -1, -1)):
+        try:
+            reader.frame(index)
+            return index
+        except RecordingError:  # damaged, and now listed as such
+            continue
+    reader.damage_report()  # raises: no frame can be read
+    return middle
 
 
 def _parse_model_size(text: str) -> tuple[int, int]:
@@ -476,6 +572,9 @@ def cmd_eval(args: argparse.Namespace) -> None:
 
     weights = Path(args.weights) if args.weights else default_weights()
     model, meta = load_model(weights, args.variant, args.heads)
+    if meta.get("encoder_only") and not args.allow_untrained:
+        raise UserError(f"{weights}: ImageNet encoder weights leave the decoder untrained: scores would mean "
+                        "nothing; pass --allow-untrained to evaluate them anyway")
     size = _parse_model_size(args.size) if args.size else input_size(meta)
     if args.batch_size < 1:
         raise UserError(f"--batch-size {args.batch_size} must be at least 1")
@@ -565,9 +664,9 @@ def _eval_dataset(args: argparse.Namespace):
     return RenderedSynthetic(views), f"synthetic {args.scene} (seeds {seed}-{seed + args.walks - 1})"
 
 
-def cmd_default(_args: argparse.Namespace) -> None:
+def cmd_default(_args: argparse.Namespace) -> int:
     """The main job on its embedded default: the demo (a synthetic walk to a glass door, with the demo weights)."""
-    cmd_demo(build_parser().parse_args(["demo"]))
+    return cmd_demo(build_parser().parse_args(["demo"]))
 
 
 COMMANDS = {
@@ -600,6 +699,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UserError, ValueError) as error:
         print(f"t4t-ar: error: {terminal_safe(error)}", file=sys.stderr)
         return USER_ERROR
+    except BrokenPipeError:
+        return _closed_pipe()
     except OSError as error:
         where = f"{error.filename}: " if error.filename else ""
         print(f"t4t-ar: error: {terminal_safe(where)}{terminal_safe(error.strerror or error)}", file=sys.stderr)
@@ -607,7 +708,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt as interruption:
         print(f"t4t-ar: interrupted{f'; {interruption}' if str(interruption) else ''}", file=sys.stderr)
         return 130
+    try:
+        sys.stdout.flush()  # a closed pipe is often only found out here
+    except BrokenPipeError:
+        return _closed_pipe()
     return status or 0
+
+
+def _closed_pipe() -> int:
+    """Output went to a pipe that was closed (`| head`): stop quietly, as a tool killed by SIGPIPE does."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())  # so that the interpreter's own flush at exit cannot fail again
+    return 128 + 13
 
 
 if __name__ == "__main__":

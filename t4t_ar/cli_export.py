@@ -21,15 +21,16 @@ def add_export_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def cmd_export(args: argparse.Namespace) -> None:
+    outputs = _outputs(args)  # before the heavy imports, so that a mistake is told at once
+
     from tqdm import tqdm
 
-    from t4t_ar.cli import read_recording
+    from t4t_ar.cli import read_recording, report_damage
     from t4t_ar.record.exports import export_ply, frame_rate, wearer_views, write_mp4, write_png_frames
     from t4t_ar.record.rerun_export import export_rrd
     from t4t_ar.render.overlay import OverlayRenderer
     from t4t_ar.render.palette import load_palette
 
-    outputs = _outputs(args)
     renderer = OverlayRenderer(load_palette(args.palette))
     with read_recording(args.recording, "exporting") as reader:
 
@@ -51,6 +52,7 @@ def cmd_export(args: argparse.Namespace) -> None:
             with bar("mp4") as progress:
                 count = write_mp4(_counted(wearer_views(reader, renderer), progress), outputs["mp4"], frame_rate(reader))
             print(f"wrote {outputs['mp4']}: {count} frames")
+        report_damage(reader, since_open=True)
 
 
 def _counted(pictures, progress):
@@ -60,16 +62,23 @@ def _counted(pictures, progress):
 
 
 def _outputs(args: argparse.Namespace) -> dict[str, Path]:
-    """The outputs asked for, checked before any work: suffix, folder, and nothing replaced without --force."""
+    """The outputs asked for, checked before any work: never an input, suffix, folder, and nothing replaced without
+    --force (--frames replaces only the frame files of an earlier export)."""
     from t4t_ar.cli import UserError
+    from t4t_ar.outputs import own_frames, refuse_overwriting_inputs
 
     wanted = {kind: Path(value) for kind in ("rrd", "ply", "frames", "mp4") if (value := getattr(args, kind))}
     if not wanted:
         raise UserError("export: name at least one of --rrd, --ply, --frames, --mp4")
+    written = [path for kind, path in wanted.items() if kind != "frames"]
+    if "frames" in wanted:
+        written += [wanted["frames"], *own_frames(wanted["frames"])]
+    refuse_overwriting_inputs(written, [args.recording, args.palette])
     for kind, path in wanted.items():
         if kind == "frames":
             if path.exists() and (not path.is_dir() or (any(path.iterdir()) and not args.force)):
-                raise UserError(f"{path}: --frames needs a new or empty folder (or --force)")
+                raise UserError(f"{path}: --frames needs a new or empty folder (or --force, which replaces only the "
+                                "frame_NNNNN.png files of an earlier export)")
             continue
         if path.suffix.lower() != f".{kind}":
             raise UserError(f"{path}: the --{kind} file's name must end in .{kind}")

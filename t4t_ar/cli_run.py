@@ -42,6 +42,9 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--segmenter", default="onnxruntime", choices=("onnxruntime", "torch", "oracle"),
                         help="onnxruntime (default), torch, or oracle (the source's ground-truth labels)")
     parser.add_argument("--weights", help="checkpoint (default: the bundled demo weights)")
+    parser.add_argument("--allow-untrained", action="store_true",
+                        help="run weights known to be untrained (an export of --weights random, ImageNet encoder "
+                             "weights alone)")
     parser.add_argument("--palette", default="high-contrast", help="overlay palette name or file")
     parser.add_argument("--interval", type=float, default=2.0, help="seconds between announcements (default: 2)")
     parser.add_argument("--segment-every", type=int, default=1, help="segment every K-th frame (default: 1)")
@@ -55,52 +58,57 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
     add_server_options(parser)
 
 
-def cmd_run(args: argparse.Namespace) -> None:
+def cmd_run(args: argparse.Namespace) -> int:
+    from t4t_ar.outputs import source_inputs
     from t4t_ar.sources import open_source
 
-    output = _output(args.output, RUN_OUTPUT, args.force)
+    inputs = [*source_inputs(args.source), args.weights, args.palette]
+    output = _output(args.output, RUN_OUTPUT, args.force, inputs)
     source = open_source(args.source, frames=args.frames, seed=args.seed, depth_scale=args.depth_scale,
                          glass_depth=args.glass_depth)
-    _run(source, output, args)
+    return _run(source, output, args, inputs)
 
 
-def cmd_demo(args: argparse.Namespace) -> None:
+def cmd_demo(args: argparse.Namespace) -> int:
     from t4t_ar.sources import open_source
 
-    output = _output(args.output, DEMO_OUTPUT, args.force)
+    inputs = [args.weights, args.palette]
+    output = _output(args.output, DEMO_OUTPUT, args.force, inputs)
     source = open_source(SYNTHETIC_PREFIX + DEMO_SCENE, frames=args.frames, seed=args.seed)
-    _run(source, output, args)
+    return _run(source, output, args, inputs)
 
 
-def _output(name: str | None, default: str, force: bool) -> Path:
-    """The recording to write: the user's (never replaced without --force), else a free numbered default."""
+def _output(name: str | None, default: str, force: bool, inputs: list) -> Path:
+    """The recording to write: the user's (never an input, never replaced without --force), else a free numbered
+    default (free of frames kept from a run cut short too)."""
     from t4t_ar.cli import recording_path
+    from t4t_ar.outputs import partial_name
 
     if name is not None:
-        return recording_path(name, force)
+        return recording_path(name, force, inputs)
     path, number = Path(default), 2
-    while path.exists():
+    while path.exists() or partial_name(path).exists():
         path = Path(f"{Path(default).stem}-{number}.mcap")
         number += 1
     return path
 
 
-def _run(source, output: Path, args: argparse.Namespace) -> None:
+def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
     from tqdm import tqdm
 
+    from t4t_ar.outputs import WriteFailed, live_recording
     from t4t_ar.perception.guidance import GuidanceConfig
     from t4t_ar.perception.segmenter import open_segmenter
     from t4t_ar.perception.speech import Speaker, SpeechQueue
     from t4t_ar.pipeline import Pipeline, PipelineOptions, frames_of, run, write_map
-    from t4t_ar.record import RecordingWriter
     from t4t_ar.render.overlay import OverlayRenderer
     from t4t_ar.render.palette import load_palette
 
     options = PipelineOptions(segment_every=args.segment_every, colour_by=args.colour_by)
     guidance = GuidanceConfig(interval_s=args.interval)
     palette = load_palette(args.palette)
-    ply = _ply_path(args.ply)
-    segmenter = open_segmenter(args.segmenter, args.weights, args.threads)
+    ply = _ply_path(args.ply, inputs)
+    segmenter = open_segmenter(args.segmenter, args.weights, args.threads, args.allow_untrained)
     pipeline = Pipeline(segmenter, OverlayRenderer(palette), guidance, options,
                         warn=lambda text: tqdm.write(f"t4t-ar: warning: {text}", file=sys.stderr))
     metadata = {"source": source.description, "segmenter": segmenter.description, "palette": palette.name,
@@ -114,21 +122,22 @@ def _run(source, output: Path, args: argparse.Namespace) -> None:
             live.show(result)
 
     try:
-        with source, RecordingWriter(output, metadata=metadata) as writer, SpeechQueue(Speaker()) as speech:
-            try:
-                summary = run(frames_of(source, pipeline), pipeline, writer, speech, on_frame=on_frame)
-            except KeyboardInterrupt:
-                bar.close()
-                raise KeyboardInterrupt(f"{output} keeps the {pipeline.summary.frames} frames written") from None
-    finally:
+        with source, live_recording(output, metadata) as writer, SpeechQueue(Speaker()) as speech:
+            summary = run(frames_of(source, pipeline), pipeline, writer, speech, on_frame=on_frame)
+    except BaseException as error:  # the recording says what it kept (see t4t_ar.outputs)
         bar.close()
-        if pipeline.summary.frames == 0 and output.exists():
-            output.unlink()  # nothing was recorded: leave no empty file behind
-        if live is not None and pipeline.summary.frames == 0:
+        if live is not None:
             live.close()
+        if isinstance(error, WriteFailed):
+            print(f"t4t-ar: error: {error}", file=sys.stderr)
+            return 1
+        raise
+    bar.close()
     if summary.frames == 0:
         from t4t_ar.cli import UserError
 
+        if live is not None:
+            live.close()
         raise UserError(f"{source.description}: no frame could be processed ({summary.skipped[0]})"
                         if summary.skipped else f"{source.description}: no frames")
     if ply is not None:
@@ -136,10 +145,11 @@ def _run(source, output: Path, args: argparse.Namespace) -> None:
     if args.json:
         print(json.dumps({"output": str(output), "source": source.description, "segmenter": segmenter.description,
                           "ply": str(ply) if ply else None, **summary.as_dict()}, indent=2))
-        return
+        return 0
     print(describe_summary(summary, output, source.description, segmenter.description, ply), flush=True)
     if live is not None:
         live.play_back(output)
+    return 0
 
 
 class LiveView:
@@ -198,14 +208,16 @@ class _LazyBar:
             self.bar.close()
 
 
-def _ply_path(name: str | None) -> Path | None:
+def _ply_path(name: str | None, inputs: list) -> Path | None:
     from t4t_ar.cli import UserError
+    from t4t_ar.outputs import refuse_overwriting_inputs
 
     if name is None:
         return None
     path = Path(name)
     if path.suffix.lower() != ".ply":
         raise UserError(f"{path}: the map's name must end in .ply")
+    refuse_overwriting_inputs([path], inputs)
     if not path.parent.is_dir():
         raise UserError(f"{path.parent}: no such folder for the map")
     return path

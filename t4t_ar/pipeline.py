@@ -265,7 +265,9 @@ class _Recorder:
         try:
             clips, result = future.result()
             summary.audio_clips += clips
-        except Exception as error:  # a frame that cannot be written is skipped; the file stays valid
+        except Exception as error:  # a frame that cannot be drawn or encoded is skipped; the file stays valid
+            if self.writer.failure is not None:
+                raise  # the disk refused the bytes: no later frame can be written either
             _skip(self.pipeline, index, error)
             return
         self._last_stamp = result.frame.timestamp_ns
@@ -279,7 +281,7 @@ class _Recorder:
         try:
             self.wait()
         finally:
-            if self._last_stamp is not None:
+            if self._last_stamp is not None and self.writer.failure is None:
                 self.pipeline.summary.audio_clips += write_audio(self.writer, self.speech.drain(), self._last_stamp)
             self._pool.shutdown(wait=True)
 

@@ -47,11 +47,14 @@ def assert_user_error(result: subprocess.CompletedProcess, *fragments: str) -> N
 
 
 def interrupted(args: list[str], output: Path, once_bytes: int, wait_s: float = 120) -> subprocess.CompletedProcess:
-    """`t4t-ar ARGS` sent Ctrl-C (SIGINT) once `output` has grown to `once_bytes`, as a finished process."""
+    """`t4t-ar ARGS` sent Ctrl-C (SIGINT) once `output`, written as NAME.partial.mcap until done, has grown to
+    `once_bytes`, as a finished process."""
     command = [str(SCRIPT), *args]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = output.with_name(f"{output.stem}.partial{output.suffix}")
     deadline = time.monotonic() + wait_s
-    while time.monotonic() < deadline and (not output.exists() or output.stat().st_size < once_bytes):
+    while time.monotonic() < deadline and not any(p.exists() and p.stat().st_size >= once_bytes
+                                                  for p in (output, partial)):
         time.sleep(0.2)
     process.send_signal(signal.SIGINT)
     stdout, stderr = process.communicate(timeout=60)

@@ -6,12 +6,15 @@ The wearer's view of a frame is the overlay the pipeline recorded; a recording w
 
 from __future__ import annotations
 
+import os
+import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from t4t_ar.outputs import FRAME_NAME, own_frames, replaced_when_done
 from t4t_ar.perception.fusion import PointCloud, VoxelMap, frame_cloud, write_ply
 from t4t_ar.record.codec import decode_rgb
 from t4t_ar.record.errors import RecordingError
@@ -25,6 +28,8 @@ MP4_CODEC = "mp4v"
 DEFAULT_FPS = 30.0
 MAP_STRIDE = 8
 """Every 8th pixel of a frame's depth joins the map when the recording has no point clouds."""
+FRAMES_STAGING = ".t4t-ar-frames.partial"
+"""The folder, inside the frames folder, where new frames wait until all of them are written."""
 
 
 def wearer_views(reader: RecordingReader, renderer: OverlayRenderer) -> Iterator[np.ndarray]:
@@ -35,43 +40,78 @@ def wearer_views(reader: RecordingReader, renderer: OverlayRenderer) -> Iterator
         while pending is not None and pending[1] < time_ns:
             pending = next(overlays, None)
         if pending is not None and pending[1] == time_ns:
-            yield _overlay(reader, pending[2])  # the recorded overlay: the frame itself need not be read
+            picture = _overlay(reader, pending[2], time_ns)  # the recorded overlay: the frame need not be read
+            if picture is not None:
+                yield picture
             continue
-        frame = reader.frame(index)
+        try:
+            frame = reader.frame(index)
+        except RecordingError:  # a damaged frame is skipped; the reader lists it in `damaged`
+            continue
         if frame.labels:
             yield renderer.render(frame.rgb, frame.labels, frame.depth)
         else:
             yield frame.rgb
 
 
-def _overlay(reader: RecordingReader, message) -> np.ndarray:
+def _overlay(reader: RecordingReader, message, time_ns: int) -> np.ndarray | None:
+    """The recorded overlay; None when it does not decode (its frame is then listed as damaged)."""
     try:
         return decode_rgb(message, what="overlay")
     except RecordingError as error:
-        raise RecordingError(f"{reader.path}: {error}") from None
+        reader.mark_damaged(time_ns, str(error))
+        return None
 
 
 def write_png_frames(pictures: Iterator[np.ndarray], folder: Path) -> int:
-    """Writes frame_00000.png, frame_00001.png ... into `folder`; returns how many."""
+    """Writes frame_00000.png, frame_00001.png ... into `folder`, in place of the frames an earlier export left
+    there (no other file is touched), once all are written; returns how many."""
+    created = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
+    staging = folder / FRAMES_STAGING
+    shutil.rmtree(staging, ignore_errors=True)  # a leftover of an export that was killed
+    staging.mkdir()
+    try:
+        count = _write_pngs(pictures, staging)
+        for old in own_frames(folder):
+            old.unlink()
+        for index in range(count):
+            os.replace(staging / FRAME_NAME.format(index), folder / FRAME_NAME.format(index))
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        if created and not any(folder.iterdir()):
+            folder.rmdir()
+        raise
+    staging.rmdir()
+    return count
+
+
+def _write_pngs(pictures: Iterator[np.ndarray], folder: Path) -> int:
     count = 0
     for count, picture in enumerate(pictures, start=1):
-        path = folder / f"frame_{count - 1:05d}.png"
+        path = folder / FRAME_NAME.format(count - 1)
         if not cv2.imwrite(str(path), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR)):
             raise RecordingError(f"{path}: could not be written")
     return count
 
 
 def write_mp4(pictures: Iterator[np.ndarray], path: Path, fps: float) -> int:
-    """Writes the pictures as an MP4 video at `fps` (through a .partial file); returns the frame count."""
-    partial = path.with_name(path.stem + ".partial.mp4")  # OpenCV picks the container by the extension
+    """Writes the pictures as an MP4 video at `fps` (under a temporary name until done); returns the frame count."""
+    with replaced_when_done(path) as partial:  # which keeps .mp4 at the end: OpenCV picks the container by it
+        count = _write_video(pictures, partial, fps)
+        if count == 0:
+            raise RecordingError(f"{path}: no frames to write")
+    return count
+
+
+def _write_video(pictures: Iterator[np.ndarray], path: Path, fps: float) -> int:
     writer = None
     count = 0
     try:
         for picture in pictures:
             if writer is None:
                 height, width = picture.shape[:2]
-                writer = cv2.VideoWriter(str(partial), cv2.VideoWriter_fourcc(*MP4_CODEC), fps, (width, height))
+                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*MP4_CODEC), fps, (width, height))
                 if not writer.isOpened():
                     raise RecordingError(f"{path}: OpenCV could not open an MP4 writer")
             writer.write(cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
@@ -79,8 +119,6 @@ def write_mp4(pictures: Iterator[np.ndarray], path: Path, fps: float) -> int:
     finally:
         if writer is not None:
             writer.release()
-    if count:
-        partial.replace(path)
     return count
 
 
@@ -96,8 +134,11 @@ def frame_rate(reader: RecordingReader) -> float:
 def world_map(reader: RecordingReader, renderer: OverlayRenderer, voxel_m: float = 0.05) -> PointCloud:
     """The majority-label voxel map of the recording's point clouds, or of its depth and poses without them."""
     world = VoxelMap(voxel_m)
-    for _topic, _time, message in reader.messages([POINTS_TOPIC]):
-        world.integrate(decode_points(message))
+    for _topic, time_ns, message in reader.messages([POINTS_TOPIC]):
+        try:
+            world.integrate(decode_points(message))
+        except RecordingError as error:  # a malformed cloud costs its frame only
+            reader.mark_damaged(time_ns, str(error))
     if len(world) == 0:
         for frame in reader:
             if frame.pose is None:

@@ -16,8 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.outputs import replaced_when_done
 from t4t_ar.perception.speech import wav_bytes
 from t4t_ar.record.codec import decode_calibration, decode_depth, decode_labels
+from t4t_ar.record.errors import RecordingError
 from t4t_ar.record.events import decode_audio
 from t4t_ar.record.points import decode_points
 from t4t_ar.record.reader import RecordingReader
@@ -52,21 +54,29 @@ def export_rrd(reader: RecordingReader, output: Path, progress: Callable[[], Non
     """Writes every message Rerun can show to `output`; returns how many were logged."""
     import rerun as rr
 
-    partial = output.with_name(output.name + ".partial")
-    stream = rr.RecordingStream(APPLICATION_ID, send_properties=False)
-    stream.save(partial, default_blueprint=blueprint())
+    with replaced_when_done(output) as partial:
+        stream = rr.RecordingStream(APPLICATION_ID, send_properties=False)
+        stream.save(partial, default_blueprint=blueprint())
+        try:
+            logged = _log_all(stream, reader, progress)
+            stream.flush()
+        finally:
+            stream.disconnect()  # before the temporary file is renamed or removed
+    return logged
+
+
+def _log_all(stream, reader: RecordingReader, progress: Callable[[], None] | None) -> int:
     _log_class_names(stream)
     logged, start = 0, None
     for topic, time_ns, message in reader.messages():
         start = time_ns if start is None else start
         stream.set_time(TIMELINE, duration=(time_ns - start) / 1e9)
-        if _log(stream, topic, message):
-            logged += 1
+        try:
+            logged += _log(stream, topic, message)
+        except RecordingError as error:  # a malformed message costs its frame only
+            reader.mark_damaged(time_ns, str(error))
         if progress is not None and topic == RGB_TOPIC:
             progress()
-    stream.flush()
-    stream.disconnect()
-    partial.replace(output)
     return logged
 
 
