@@ -68,14 +68,15 @@ def serve_page(args: argparse.Namespace) -> ServedPage:
     if args.no_token and not loopback:
         raise UserError(f"--no-token: only for a viewer on this machine (--host {LOOPBACK}), not on {args.host}")
     can_save = loopback or args.allow_save
-    if not loopback:
-        palettes = args.palettes or "the palettes folder"
-        visitors = (f"visitors can save palette files into {palettes}" if can_save else
-                    f"saving palettes is off (--allow-save would let visitors write palette files into {palettes})")
-        print(f"t4t-ar: warning: serving on {args.host}: anyone who can reach this machine and has the address "
-              f"with its token can watch the recording, its camera pictures included; {visitors}", file=sys.stderr)
     token = None if args.no_token else new_token()
     server = start_server(args.host, args.port, token)
+    if not loopback:
+        palettes = terminal_safe(args.palettes or "the palettes folder")
+        visitors = (f"visitors can save palette files into {palettes}" if can_save else
+                    f"saving palettes is off (--allow-save would let visitors write palette files into {palettes})")
+        print(f"t4t-ar: warning: serving on {terminal_safe(args.host)}: anyone who can reach this machine and has "
+              f"the address with its token can watch the recording, its camera pictures included; {visitors}",
+              file=sys.stderr)
     return ServedPage(server, page_url(server, token), can_save)
 
 
@@ -98,9 +99,10 @@ def serve_recording(page: ServedPage, reader: RecordingReader, palette: Palette,
                                     **view_options)
     try:
         serve(page, f"{terminal_safe(reader.path.name)}: {len(reader)} frames")
-    finally:
+    finally:  # the viewer's threads first: a frame drawn after the server stopped makes viser warn
         viewer.close()
         loader.stop()
+        page.server.stop()
 
 
 def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: Palette, palette_dir: Path,
@@ -113,7 +115,8 @@ def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: 
     from t4t_ar.viewer.timeline import Timeline, TimelineLoader
 
     feed = RecordingFeed(reader)
-    first = feed.scene(0)
+    start = reader.first_readable() or 0  # a damaged first frame must not stop the viewer
+    first = feed.scene(start)
     if first.labels is None:
         notes.append("no labels in this recording: shown plainly, nothing highlighted")
     if not first.has_pose:
@@ -127,7 +130,7 @@ def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: 
     loader = TimelineLoader(reader.path, timeline, map_from_frame).start()
     viewer = Viewer(server, feed, timeline, palette, palette_dir, title=reader.path.name, notes=notes,
                     **view_options)
-    viewer.request(0)
+    viewer.seek(start)
     return viewer, loader
 
 
@@ -143,6 +146,7 @@ def start_server(host: str, port: int, token: str | None) -> viser.ViserServer:
 
     if not 0 <= port <= 65535:
         raise UserError(f"--port {port}: a port is 0 to 65535")
+    _check_bindable(host)
     logging.getLogger("websockets").setLevel(logging.CRITICAL)
     try:
         with contextlib.redirect_stdout(io.StringIO()), guarded_websockets(PageAccess(host, token)):
@@ -151,6 +155,22 @@ def start_server(host: str, port: int, token: str | None) -> viser.ViserServer:
     except OSError as error:
         raise UserError(f"cannot serve on {host}:{port} ({error.strerror or error})") from None
     return server
+
+
+def _check_bindable(host: str) -> None:
+    """One line when `host` is no address of this machine (viser would try 1000 ports and wait forever)."""
+    import socket
+
+    from t4t_ar.cli import UserError
+
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)[0]
+        with socket.socket(family, kind, proto) as probe:
+            probe.bind(address)
+    except OSError as error:
+        reason = error.strerror or str(error)
+        raise UserError(f"--host {terminal_safe(host)}: cannot serve there ({reason}); give an address of this "
+                        f"machine, e.g. {LOOPBACK} or 0.0.0.0") from None
 
 
 def page_url(server: viser.ViserServer, token: str | None) -> str:
@@ -163,15 +183,13 @@ def page_url(server: viser.ViserServer, token: str | None) -> str:
 
 
 def serve(page: ServedPage, what: str) -> None:
-    """Prints the URL and serves until Ctrl-C."""
+    """Prints the URL and serves until Ctrl-C (the caller stops the server)."""
     try:
         print(f"viewing {what} at {page.url} (Ctrl-C to stop)", flush=True)
         while True:  # short sleeps: a Ctrl-C delivered to another thread is only seen when this one wakes
             time.sleep(0.25)
     except KeyboardInterrupt:
         print("stopped", file=sys.stderr)
-    finally:
-        page.server.stop()
 
 
 def palette_folder(name: str | None) -> Path:

@@ -206,7 +206,7 @@ def fitted_state(model: Trans4Trans, raw: Any, path: Path) -> tuple[torch.nn.Mod
     if any(key.startswith("patch_embed1.") for key in state):
         encoder_state = {key: value for key, value in state.items() if not key.startswith(IMAGENET_CLASSIFIER_KEYS)}
         check_state_fits(model.encoder, encoder_state, path, f"PVT-{model.variant} encoder")
-        return model.encoder, encoder_state, {}
+        return model.encoder, encoder_state, {"encoder_only": True}  # the decoder stays untrained
     keys = ", ".join(_shown_key(key) for key in list(state)[:SHOWN_KEYS])
     raise CheckpointError(f"{path}: not a Trans4Trans or PVT checkpoint (first keys: {keys or 'none'})")
 

@@ -38,8 +38,10 @@ class _TupleOutputs(nn.Module):
         return tuple(logits[name] for name in self.model.head_names)
 
 
-def export_onnx(model: Trans4Trans, path: str | Path, size: int | tuple[int, int] = 512) -> Path:
-    """Write `model` as ONNX for a 1x3xHxW input (`size` is one side or (height, width)), one output per head."""
+def export_onnx(model: Trans4Trans, path: str | Path, size: int | tuple[int, int] = 512,
+                trained: bool = True) -> Path:
+    """Write `model` as ONNX for a 1x3xHxW input (`size` is one side or (height, width)), one output per head;
+    `trained=False` marks a network whose weights were never trained, which `run` refuses unless asked."""
     import onnx
 
     path = Path(path)
@@ -64,6 +66,7 @@ def export_onnx(model: Trans4Trans, path: str | Path, size: int | tuple[int, int
         "heads": list(model.head_names),
         "classes": {name: list(HEAD_CLASSES[name]) for name in model.head_names},
         "size": height if height == width else [height, width],
+        "trained": trained,
     }
     proto.metadata_props.add(key=METADATA_KEY, value=json.dumps(metadata))
     partial = path.with_name(path.name + ".partial")
@@ -126,6 +129,7 @@ class OnnxSegmenter:
         size = meta["size"]
         self.input_size: tuple[int, int] = (int(size), int(size)) if isinstance(size, int) else tuple(size)
         self.size: int = self.input_size[0]
+        self.trained: bool = meta.get("trained", True) is not False  # files from before the mark were trained
 
     def __call__(self, image: np.ndarray) -> dict[str, np.ndarray]:
         """Logits per head for one normalised image batch of shape (1, 3, height, width)."""

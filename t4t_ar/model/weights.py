@@ -55,7 +55,7 @@ def load_model(weights: str | Path | None = None, variant: str = "tiny", heads: 
     with torch.device("meta"):  # a model without storage: the shapes are compared before any memory is spent
         fitted_state(build_model(*spec), raw, path)
     model = build_model(*spec)
-    load_contents(model, raw, path)
+    meta = load_contents(model, raw, path)  # the project's metadata, or what the layout says (encoder_only)
     return model.eval(), meta
 
 

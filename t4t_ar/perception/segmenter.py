@@ -31,6 +31,15 @@ class SegmenterError(ValueError):
     """A segmenter cannot be made or cannot segment this frame; the message says why and what to do."""
 
 
+UNTRAINED_HINT = "it would find nothing real; pass --allow-untrained to run it anyway"
+
+
+def refuse_untrained(path: Path, why: str, allow_untrained: bool) -> None:
+    """SegmenterError for weights that were never (or only partly) trained, unless the user allowed them."""
+    if not allow_untrained:
+        raise SegmenterError(f"{path}: {why}: {UNTRAINED_HINT}")
+
+
 class Segmenter(ABC):
     """Segments frames; `heads` names the heads it answers for."""
 
@@ -103,13 +112,16 @@ class TorchSegmenter(NetworkSegmenter):
 
     name = "torch"
 
-    def __init__(self, weights: str | Path | None = None, threads: int | None = None) -> None:
+    def __init__(self, weights: str | Path | None = None, threads: int | None = None,
+                 allow_untrained: bool = False) -> None:
         import torch
 
         from t4t_ar.model.weights import describe_weights, input_size, load_model, resolve_weights
 
         path = resolve_weights(weights)
         self.model, meta = load_model(path)
+        if meta.get("encoder_only"):
+            refuse_untrained(path, "ImageNet encoder weights leave the decoder untrained", allow_untrained)
         if threads:
             torch.set_num_threads(threads)
         super().__init__(tuple(self.model.head_names), input_size(meta), f"torch, {describe_weights(path, meta)}")
@@ -128,7 +140,7 @@ class OnnxRuntimeSegmenter(NetworkSegmenter):
     name = "onnxruntime"
 
     def __init__(self, weights: str | Path | None = None, threads: int | None = None,
-                 cache: Path | None = None) -> None:
+                 cache: Path | None = None, allow_untrained: bool = False) -> None:
         from t4t_ar.model.onnx import OnnxSegmenter
         from t4t_ar.model.weights import describe_weights, input_size, load_model, resolve_weights
 
@@ -137,10 +149,14 @@ class OnnxRuntimeSegmenter(NetworkSegmenter):
             onnx_path, meta = path, {}
         else:
             model, meta = load_model(path)
+            if meta.get("encoder_only"):
+                refuse_untrained(path, "ImageNet encoder weights leave the decoder untrained", allow_untrained)
             onnx_path = onnx_cache_path(path, input_size(meta), cache)
             if not onnx_path.is_file():
-                _export(model, onnx_path, input_size(meta))
+                _export(model, onnx_path, input_size(meta), trained=not meta.get("encoder_only"))
         self.session = OnnxSegmenter(onnx_path, threads)
+        if not self.session.trained:
+            refuse_untrained(path, "an untrained network (exported with --weights random)", allow_untrained)
         super().__init__(self.session.head_names, self.session.input_size,
                          f"onnxruntime, {describe_weights(path, meta)}")
 
@@ -148,11 +164,11 @@ class OnnxRuntimeSegmenter(NetworkSegmenter):
         return {head: value[0] for head, value in self.session(image).items()}
 
 
-def _export(model, path: Path, size: tuple[int, int]) -> None:
+def _export(model, path: Path, size: tuple[int, int], trained: bool) -> None:
     from t4t_ar.model.onnx import export_onnx
 
     print(f"t4t-ar: exporting the model to ONNX once ({size[1]}x{size[0]}), kept in {path}", file=sys.stderr)
-    export_onnx(model, path, size)
+    export_onnx(model, path, size, trained)
 
 
 def onnx_cache_path(weights: Path, size: tuple[int, int], cache: Path | None = None) -> Path:
@@ -170,12 +186,13 @@ def default_cache() -> Path:
 
 
 def open_segmenter(backend: str = "onnxruntime", weights: str | Path | None = None,
-                   threads: int | None = None) -> Segmenter:
-    """The segmenter of `backend` ("onnxruntime", "torch" or "oracle") with `weights` (default: bundled)."""
+                   threads: int | None = None, allow_untrained: bool = False) -> Segmenter:
+    """The segmenter of `backend` ("onnxruntime", "torch" or "oracle") with `weights` (default: bundled);
+    weights known to be untrained are refused unless `allow_untrained`."""
     if backend == "oracle":
         return OracleSegmenter()
     if backend == "torch":
-        return TorchSegmenter(weights, threads)
+        return TorchSegmenter(weights, threads, allow_untrained)
     if backend == "onnxruntime":
-        return OnnxRuntimeSegmenter(weights, threads)
+        return OnnxRuntimeSegmenter(weights, threads, allow_untrained=allow_untrained)
     raise SegmenterError(f"unknown segmenter {backend!r}; choose one of {', '.join(BACKENDS)}")

@@ -49,6 +49,10 @@ def test_the_wearer_view_shows_the_glass_door_in_its_palette_colour(run_recordin
             assert colour_share(world[SCENE], (0, 0, 0), 3) < colour_share(image[SCENE], (0, 0, 0), 3) + 0.5
         shot = chromium_screenshot(viewer.url, tmp_path / "page.png")
         assert shot.stat().st_size > 10_000
+        with browser_page(viewer.url, settle_canvas=False) as page:  # Ctrl-C while a page is connected
+            viewer.stop()
+    assert viewer.process.returncode == 0
+    assert "Warning" not in viewer.stderr and "Traceback" not in viewer.stderr, viewer.stderr[-2000:]
 
 
 def test_a_colour_changed_in_the_panel_is_seen_and_saved_as_a_new_palette(run_recording, free_port, tmp_path):
@@ -147,6 +151,9 @@ def test_a_run_is_watched_live_and_then_played_back(tmp_path, free_port):
             screenshot_until(page, lambda im: colour_share(im[SCENE], GLASS_DOOR, 40) > 0.002, timeout_s=60)
         viewer.wait_for(VIEWING, wait_s=180)
         assert "wrote" in viewer.stdout and "90 frames" in viewer.stdout
+        with browser_page(viewer.url, settle_canvas=False):  # a page open while Ctrl-C stops playback
+            viewer.stop()
     assert viewer.process.returncode == 0
+    assert "Warning" not in viewer.stderr and "Traceback" not in viewer.stderr, viewer.stderr[-2000:]
     info = t4t_ar("info", str(output), "--json")
     assert info.returncode == 0 and '"frames": 90' in info.stdout
