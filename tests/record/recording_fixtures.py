@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -57,3 +59,20 @@ def assert_same_frame(written: RGBDFrame, read: RGBDFrame) -> None:
         assert read.pose is None
     else:
         np.testing.assert_allclose(read.pose.world_from_camera, written.pose.world_from_camera, atol=1e-6)
+
+
+def finishes(call: Callable[[], object], seconds: float = 20.0) -> object:
+    """The result of `call`, or the exception it raised; fails the test if it runs past `seconds` (a hang)."""
+    outcome: list[object] = []
+
+    def run() -> None:
+        try:
+            outcome.append(call())
+        except BaseException as error:  # handed back to the test to judge
+            outcome.append(error)
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(seconds)
+    assert outcome, f"still running after {seconds} s"
+    return outcome[0]

@@ -10,13 +10,12 @@ the real commands run on a few, and on the 60-frame sample with one bit flipped.
 from __future__ import annotations
 
 import json
-import threading
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
-from recording_fixtures import START_NS, assert_same_frame, make_frame
+from recording_fixtures import START_NS, assert_same_frame, finishes, make_frame
 
 from cli_runner import t4t_ar, write_foreign_mcap
 from hostile_files import assert_one_line, stderr_lines
@@ -90,23 +89,6 @@ def mutations(data: bytes, table, seed: int) -> list[tuple[str, bytes, frozenset
 
 # ---- reading, with a time limit --------------------------------------------------------------------------------
 
-def finishes(call: Callable[[], object], seconds: float = CASE_LIMIT_S) -> object:
-    """What `call` returns or raises; fails the test if it runs past `seconds` (a hang)."""
-    outcome: list[object] = []
-
-    def run() -> None:
-        try:
-            outcome.append(call())
-        except BaseException as error:  # handed back to the test to judge
-            outcome.append(error)
-
-    worker = threading.Thread(target=run, daemon=True)
-    worker.start()
-    worker.join(seconds)
-    assert outcome, f"still running after {seconds} s"
-    return outcome[0]
-
-
 def read_everything(path: Path) -> tuple[set[int], RecordingReader]:
     """The times of every frame read by iteration, after every message, `info` and the check were read too."""
     with RecordingReader(path) as reader:
@@ -123,7 +105,7 @@ def read_everything(path: Path) -> tuple[set[int], RecordingReader]:
 
 
 def assert_recovers(path: Path, expected: frozenset[int], name: str) -> None:
-    outcome = finishes(lambda: read_everything(path))
+    outcome = finishes(lambda: read_everything(path), CASE_LIMIT_S)
     if isinstance(outcome, RecordingError):
         assert not expected, f"{name}: {outcome}"
         assert str(outcome).startswith(str(path)) and "\n" not in str(outcome)

@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -14,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from recording_fixtures import assert_same_frame, make_frame
+from recording_fixtures import assert_same_frame, finishes, make_frame
 
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.record import RecordingError, RecordingReader, read_info
@@ -39,23 +38,6 @@ def summary_start(path: Path) -> int:
 def damaged_copy(source: Path, target: Path, edit: Callable[[bytearray], bytes | bytearray]) -> Path:
     target.write_bytes(edit(bytearray(source.read_bytes())))
     return target
-
-
-def finishes(call: Callable[[], object], seconds: float = 20.0) -> object:
-    """The result of `call`, or the exception it raised; fails the test if it runs past `seconds` (a hang)."""
-    outcome: list[object] = []
-
-    def run() -> None:
-        try:
-            outcome.append(call())
-        except BaseException as error:  # handed back to the test to judge
-            outcome.append(error)
-
-    worker = threading.Thread(target=run, daemon=True)
-    worker.start()
-    worker.join(seconds)
-    assert outcome, f"still running after {seconds} s"
-    return outcome[0]
 
 
 def read_all(path: Path) -> tuple[bool, list[RGBDFrame]]:

@@ -7,6 +7,8 @@ import re
 import urllib.request
 
 from cli_runner import assert_user_error, t4t_ar, write_foreign_mcap
+from small_recordings import small_recording
+from t4t_ar.record.schema import RGB_TOPIC
 from viewer_process import viewer_process
 
 
@@ -76,23 +78,11 @@ def test_view_mistakes_get_one_line(run_recording, tmp_path):
 
 
 def test_a_recording_whose_first_frame_is_damaged_opens_at_the_first_readable_one(tmp_path, free_port):
-    import numpy as np
+    def damage_the_first_picture(i: int, topic: str, message) -> None:
+        if topic == RGB_TOPIC and i == 0:
+            message.data = b"not an image"
 
-    from t4t_ar.frames import CameraIntrinsics, RGBDFrame
-    from t4t_ar.record import RecordingWriter
-    from t4t_ar.record.codec import encode_frame
-    from t4t_ar.record.schema import RGB_TOPIC
-
-    path = tmp_path / "first-damaged.mcap"
-    camera = CameraIntrinsics.realsense_d435(160, 120)
-    with RecordingWriter(path) as writer:
-        for i in range(4):
-            frame = RGBDFrame(rgb=np.full((120, 160, 3), 50 * i, np.uint8), depth=np.full((120, 160), 2.0, np.float32),
-                              intrinsics=camera, timestamp_ns=1_000_000_000 + i * 33_333_333)
-            for topic, message in encode_frame(frame):
-                if topic == RGB_TOPIC and i == 0:
-                    message.data = b"not an image"
-                writer.write_message(topic, message, frame.timestamp_ns)
+    path = small_recording(tmp_path / "first-damaged.mcap", 4, damage_the_first_picture)
     with viewer_process("view", str(path), "--port", str(free_port)) as viewer:
         assert urllib.request.urlopen(viewer.url, timeout=10).status == 200
     assert viewer.process.returncode == 0 and "Traceback" not in viewer.stderr

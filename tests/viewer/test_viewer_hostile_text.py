@@ -3,12 +3,8 @@ characters it is, in a real browser: no element and no script from it appears on
 
 from __future__ import annotations
 
-import numpy as np
-
 from browser import browser_page, click_button
-from t4t_ar.frames import CameraIntrinsics, RGBDFrame
-from t4t_ar.record import RecordingWriter
-from t4t_ar.record.codec import encode_frame
+from small_recordings import small_recording
 from t4t_ar.record.schema import RGB_TOPIC
 from t4t_ar.render.palette import PALETTE_DIR
 from viewer_process import viewer_process
@@ -21,18 +17,12 @@ FIELD_MARKUP = ('<iframe srcdoc="<script>parent.document.title=\'owned-by-{}\'</
 
 def _recording(folder):
     """Three frames; the second's colour image is not an image and names its format with markup."""
-    path = folder / f"{NAME_MARKUP}.mcap"
-    camera = CameraIntrinsics.realsense_d435(160, 120)
-    with RecordingWriter(path) as writer:
-        for i in range(3):
-            frame = RGBDFrame(rgb=np.full((120, 160, 3), 60 * i, np.uint8), depth=np.full((120, 160), 2.0, np.float32),
-                              intrinsics=camera, timestamp_ns=1_000_000_000 + i * 33_333_333)
-            for topic, message in encode_frame(frame):
-                if topic == RGB_TOPIC and i == 1:
-                    message.format = FIELD_MARKUP.format("format", "format")
-                    message.data = b"not an image at all"
-                writer.write_message(topic, message, frame.timestamp_ns)
-    return path
+    def disguise(i: int, topic: str, message) -> None:
+        if topic == RGB_TOPIC and i == 1:
+            message.format = FIELD_MARKUP.format("format", "format")
+            message.data = b"not an image at all"
+
+    return small_recording(folder / f"{NAME_MARKUP}.mcap", 3, disguise)
 
 
 def _palette(folder):
