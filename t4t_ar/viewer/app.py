@@ -30,7 +30,7 @@ from t4t_ar.perception.scene import SceneAnalyser
 from t4t_ar.perception.speech import wav_bytes
 from t4t_ar.record.reader import RecordingReader
 from t4t_ar.render.palette import Palette
-from t4t_ar.text import markdown_safe
+from t4t_ar.text import markdown_safe, terminal_safe
 from t4t_ar.viewer.controls import Checked, boolean, number_in, one_of
 from t4t_ar.viewer.frame_scene import (
     FrameScene, as_seen_by, frame_scene, glass_mesh, mesh_outline, overlay_picture, scene_cloud, wearer_picture,
@@ -372,7 +372,9 @@ class Viewer:
         kind = f"{type(error).__name__}: {error}"[:200]
         if kind not in self._failures:
             self._failures.add(kind)
-            log.error("a frame was not drawn; the viewer goes on", exc_info=error)
+            # One line on the terminal; the traceback only for whoever turns on debug logging.
+            log.error("t4t-ar: a frame was not drawn (%s); the viewer goes on", terminal_safe(kind))
+            log.debug("the frame's traceback", exc_info=error)
         self.status.content = f"**A frame was not drawn:** {markdown_safe(kind)}"
 
     def _draw(self, scene: FrameScene) -> None:
