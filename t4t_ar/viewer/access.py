@@ -9,6 +9,7 @@ the cookie the page receives with it. A refused request gets a 403 and not a byt
 from __future__ import annotations
 
 import contextlib
+import functools
 import hmac
 import http
 import ipaddress
@@ -61,13 +62,14 @@ class PageAccess:
         """The cookie that carries the token: one per port, since browsers share cookies across a host's ports."""
         return f"t4t-ar-token-{port}"
 
-    def names(self) -> set[str]:
-        """Host names this server answers to."""
+    @functools.cached_property
+    def names(self) -> frozenset[str]:
+        """Host names this server answers to (found once: the machine's name may need a DNS lookup)."""
         if is_loopback(self.host):
-            return {"localhost", "127.0.0.1", "[::1]"}
+            return frozenset({"localhost", "127.0.0.1", "[::1]"})
         if self.host in ("0.0.0.0", "::", ""):
-            return {"localhost", socket.gethostname().lower(), socket.getfqdn().lower()}
-        return {self.host.lower(), f"[{self.host.lower()}]"}
+            return frozenset({"localhost", socket.gethostname().lower(), socket.getfqdn().lower()})
+        return frozenset({self.host.lower(), f"[{self.host.lower()}]"})
 
     def refusal(self, request: Request, port: int) -> str | None:
         """Why `request`, arriving on `port`, is refused; None when it may pass."""
@@ -87,7 +89,7 @@ class PageAccess:
         if not name or given_port != str(port):
             return False
         name = name.lower()
-        if name in self.names():
+        if name in self.names:
             return True
         # Served on all interfaces, the page may be opened at any of this machine's IP addresses; a name that is
         # not ours is refused, which stops DNS rebinding.

@@ -38,7 +38,7 @@ def palette_files(folder: Path) -> dict[str, Path]:
 def save_palette_as(palette: Palette, name: str, description: str, folder: Path, replace: bool) -> Path:
     """Writes `palette` under a new name into `folder` after validating it; PaletteError says why it cannot."""
     if not PALETTE_NAME.fullmatch(name):
-        raise PaletteError(f"{markdown_safe(name, 40)}: a palette name is 1 to 64 letters, digits, '-' or '_', starting with a letter "
+        raise PaletteError(f"{shortened(name, 40)!r}: a palette name is 1 to 64 letters, digits, '-' or '_', starting with a letter "
                            "or digit")
     if name in BUNDLED_PALETTES:
         raise PaletteError(f"{name}: is a bundled palette, which is never overwritten; choose another name")

@@ -4,6 +4,7 @@ at most the frame being written."""
 
 from __future__ import annotations
 
+import os
 import re
 import resource
 import signal
@@ -37,15 +38,13 @@ def walk(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture
 def small_disk(tmp_path: Path):
     """A folder on a 1 MB tmpfs of its own."""
+    if os.geteuid() != 0:  # the one honest reason to skip: only root may mount (scripts/setup runs as root)
+        pytest.skip("mounting a small tmpfs needs root")
     folder = tmp_path / "small"
     folder.mkdir()
-    try:
-        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={DISK_BYTES}", "tmpfs", str(folder)],
-                                 capture_output=True, text=True)
-    except FileNotFoundError:
-        pytest.skip("no mount command here: a small filesystem cannot be made")
-    if mounted.returncode != 0:
-        pytest.skip(f"cannot mount a small tmpfs (it needs root): {mounted.stderr.strip()}")
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={DISK_BYTES}", "tmpfs", str(folder)],
+                             capture_output=True, text=True)
+    assert mounted.returncode == 0, f"root could not mount a 1 MB tmpfs: {mounted.stderr.strip()}"
     yield folder
     subprocess.run(["umount", str(folder)], check=False)
 
