@@ -28,6 +28,16 @@ class LimitedSource(FrameSource):
         known = self.source.length
         return self.frames if known is None else min(known, self.frames)
 
+    def frame_times(self) -> list[int] | None:
+        times = self.source.frame_times()
+        return None if times is None else times[: self.frames]
+
+    def read(self, index: int) -> RGBDFrame:
+        """Frame `index` of the source (within the first `frames`)."""
+        if not 0 <= index < self.length:
+            raise IndexError(f"frame {index} is outside the first {self.length}")
+        return self.source.read(index)
+
     def __iter__(self) -> Iterator[RGBDFrame]:
         return islice(iter(self.source), self.frames)
 

@@ -25,6 +25,11 @@ class FrameSource(ABC):
         """The number of frames, or None for a live source."""
         return None
 
+    def frame_times(self) -> list[int] | None:
+        """Every frame's timestamp_ns, known without reading the frames, for sources that `read` any frame by its
+        index (recordings, folders, synthetic scenes); None for a live source."""
+        return None
+
     @abstractmethod
     def __iter__(self) -> Iterator[RGBDFrame]:
         """The frames, first to last."""

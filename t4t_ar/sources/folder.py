@@ -93,6 +93,9 @@ class FolderSource(FrameSource):
     def length(self) -> int:
         return len(self._entries)
 
+    def frame_times(self) -> list[int]:
+        return [entry.timestamp_ns for entry in self._entries]
+
     def __iter__(self) -> Iterator[RGBDFrame]:
         yield self._first
         for index in range(1, len(self._entries)):

@@ -52,6 +52,9 @@ class RecordingSource(FrameSource):
         except RecordingError as error:
             raise SourceError(str(error)) from None
 
+    def frame_times(self) -> list[int]:
+        return list(self._reader.frame_times)
+
     def damage_report(self, since_open: bool = False) -> str | None:
         """One line naming the frames skipped as damaged so far, None when none was (see RecordingReader)."""
         return self._reader.damage_report(since_open)

@@ -17,7 +17,7 @@ from t4t_ar.sources.synthetic.layouts import BUILDERS, VARIANTS
 from t4t_ar.sources.synthetic.raycast import CompiledScene
 from t4t_ar.sources.synthetic.render import Render, Renderer
 from t4t_ar.sources.synthetic.sensor import GLASS_DEPTH_MODES, ideal_depth, measured_depth, measured_rgb
-from t4t_ar.sources.synthetic.trajectory import walk
+from t4t_ar.sources.synthetic.trajectory import look_around, walk
 
 SCENES: tuple[str, ...] = tuple(BUILDERS)
 """The names of the synthetic scenes."""
@@ -48,12 +48,13 @@ class SyntheticSource(FrameSource):
 
     `sensor=False` gives ideal images: depth without noise or holes (glass still follows `glass_depth`)
     and colour without sensor noise; `render(index)` gives the noise-free render with both depths (first
-    surface and behind glass) and the glass mask.
+    surface and behind glass) and the glass mask. `look_around_deg` turns the walker's head left and right by up
+    to that many degrees (trajectory.look_around), for a walk that turns faster than its path.
     """
 
     def __init__(self, scene: str = "corridor-glass-door", frames: int = 90, seed: int = 0,
                  glass_depth: str = "through", width: int = 640, height: int = 480, fps: float = 30.0,
-                 sensor: bool = True) -> None:
+                 sensor: bool = True, look_around_deg: float = 0.0) -> None:
         if scene not in _ALL_BUILDERS:
             raise SourceError(f"unknown synthetic scene {scene!r}; choose one of {', '.join(SCENES + SCENE_VARIANTS)}")
         if glass_depth not in GLASS_DEPTH_MODES:
@@ -68,6 +69,8 @@ class SyntheticSource(FrameSource):
             rate = float("nan")
         if not (np.isfinite(rate) and rate > 0):
             raise SourceError(f"frame rate must be a positive number, got {fps!r}")
+        if not (isinstance(look_around_deg, (int, float)) and 0 <= look_around_deg <= 90):
+            raise SourceError(f"looking around takes 0 to 90 degrees, got {look_around_deg!r}")
         self.scene_name, self.frames, self.seed = scene, frames, int(seed)
         self.glass_depth, self.fps, self.sensor = glass_depth, rate, sensor
         self.intrinsics = CameraIntrinsics.realsense_d435(width, height)
@@ -75,7 +78,8 @@ class SyntheticSource(FrameSource):
         self.scene = _ALL_BUILDERS[scene](layout_rng)
         self.renderer = Renderer(self.scene, CompiledScene(self.scene, layout_rng), self.intrinsics)
         gait_phase = float(layout_rng.uniform(0, 2 * np.pi))
-        self.poses = walk(self.scene.path, frames, self.fps, self.scene.pitch_deg, phase=gait_phase)
+        poses = walk(self.scene.path, frames, self.fps, self.scene.pitch_deg, phase=gait_phase)
+        self.poses = look_around(poses, self.fps, float(look_around_deg))
 
     @property
     def description(self) -> str:
@@ -98,6 +102,14 @@ class SyntheticSource(FrameSource):
         with _opencv_single_threaded():
             return self._make_frame(index)
 
+    read = frame
+
+    def frame_times(self) -> list[int]:
+        return [self._timestamp(index) for index in range(self.frames)]
+
+    def _timestamp(self, index: int) -> int:
+        return round(index * 1e9 / self.fps)
+
     def _make_frame(self, index: int) -> RGBDFrame:
         view = self.render(index)
         depth = ideal_depth(view, self.glass_depth)
@@ -109,7 +121,7 @@ class SyntheticSource(FrameSource):
             rgb=rgb,
             depth=depth,
             intrinsics=self.intrinsics,
-            timestamp_ns=round(index * 1e9 / self.fps),
+            timestamp_ns=self._timestamp(index),
             pose=Pose(self.poses[index]),
             labels={"transparent": view.transparent, "general": view.general},
         )

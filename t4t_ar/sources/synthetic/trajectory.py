@@ -17,6 +17,8 @@ BRAKING = 0.6
 """Metres over which the walker slows to a stop at the end of the path."""
 MIN_WALK = 0.05
 """The shortest walk, metres: a one-frame walk still has a heading."""
+HEAD_TURN_RATE = np.radians(60.0)
+"""The fastest a wearer turns the head when looking around, radians a second."""
 
 
 def distance_walked(times: np.ndarray, length: float, speed: float = WALKING_SPEED) -> np.ndarray:
@@ -94,3 +96,19 @@ def walk(path: np.ndarray, frames: int, fps: float, pitch_deg: float = 8.0, phas
         forward = np.array([np.cos(angle) * np.cos(pitch), np.sin(angle) * np.cos(pitch), -np.sin(pitch)])
         poses.append(look_at(np.array([x, y, z]), forward))
     return poses
+
+
+def look_around(poses: list[np.ndarray], fps: float, amplitude_deg: float) -> list[np.ndarray]:
+    """The poses with the head turned left, then right, about world up by up to `amplitude_deg` (a sine whose
+    fastest turn is HEAD_TURN_RATE), as a wearer looks around while walking; 0 leaves them as they are."""
+    if amplitude_deg == 0:
+        return poses
+    amplitude = np.radians(amplitude_deg)
+    angles = amplitude * np.sin(HEAD_TURN_RATE / amplitude * np.arange(len(poses)) / fps)
+    turned = []
+    for pose, angle in zip(poses, angles):
+        c, s = np.cos(angle), np.sin(angle)
+        new = pose.copy()
+        new[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ pose[:3, :3]
+        turned.append(new)
+    return turned
