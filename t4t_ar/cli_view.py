@@ -122,7 +122,7 @@ def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: 
     if not first.has_pose:
         notes.append("no poses in this recording: the camera stays at the origin")
     timeline = Timeline(reader.frame_times)
-    analyser, renderer = SceneAnalyser(), OverlayRenderer(palette)
+    analyser, renderer = SceneAnalyser(tracking=False), OverlayRenderer(palette)  # frames come in any order
 
     def map_from_frame(frame):
         return scene_cloud(frame_scene(0, frame, analyser), renderer) if frame.pose is not None else None

@@ -109,6 +109,14 @@ def shared_plane(evidence: PlaneEvidence, planes: list[Plane]) -> Plane | None:
     return planes[best] if scores[best] > 0 else None
 
 
+def plane_inliers(evidence: PlaneEvidence, plane: Plane) -> tuple[np.ndarray, np.ndarray]:
+    """A region's fit points on `plane`, as camera-frame points at the camera's height (Nx3), and their tolerances."""
+    normal = np.array([np.dot(plane[:3], evidence.across), np.dot(plane[:3], evidence.along)], np.float32)
+    on = np.abs(evidence.fit @ normal + np.float32(plane[3])) <= evidence.fit_tolerance
+    points = evidence.fit[on].astype(np.float64)
+    return np.outer(points[:, 0], evidence.across) + np.outer(points[:, 1], evidence.along), evidence.fit_tolerance[on]
+
+
 def _scores(normals: np.ndarray, offsets: np.ndarray, centres: np.ndarray, evidence: PlaneEvidence,
             min_support: int = MIN_SUPPORT) -> tuple[np.ndarray, np.ndarray]:
     """Each floor-plan line's support (0 where it cannot be the glass) and its fit inliers (K x N); `centres` are

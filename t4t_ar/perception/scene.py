@@ -2,8 +2,10 @@
 
 Glass: each connected window / glass door / glass wall region gets a vertical plane fitted (`glass_planes`) to
 the valid depth around its border and on its frame, where the frame, the wall it sits in, or the mullions are
-measured; the region's depth is then filled with that plane, so a depth camera's view through glass becomes a
-solid surface in 3D.
+measured. With the camera's pose, the fits are tracked in the world (`glass_tracking`), and a region on a confirmed
+tracked plane takes that plane, not this frame's fit. The region's depth is then filled with its plane, so a depth
+camera's view through glass becomes a solid surface in 3D; labelled pixels left off the plane (something in front of
+the glass, or a region without a plane) are marked `off_pane`, so that fusion does not put glass where there is none.
 """
 
 from __future__ import annotations
@@ -17,13 +19,15 @@ import numpy as np
 from t4t_ar.classes import (
     HEAD_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES, TRANSPARENT_STUFF, TRANSPARENT_THINGS,
 )
-from t4t_ar.frames import CameraIntrinsics, Pose, RGBDFrame
+from t4t_ar.frames import CameraIntrinsics, RGBDFrame
 from t4t_ar.perception.glass_planes import TOLERANCE_M, Plane, fit_glass_plane, plane_evidence, shared_plane
+from t4t_ar.perception.glass_tracking import MAX_RAYS, GlassTracker, RegionGlass
 from t4t_ar.perception.segmentation import HeadSegmentation, Segmentation
 
 GLASS_CLASSES: tuple[str, ...] = tuple(name for name in TRANS10K_CLASSES if name in TRANSPARENT_STUFF)
 """Transparent stuff, in index order: window, glass door, glass wall."""
 GLASS_INDICES = tuple(TRANS10K_CLASSES.index(name) for name in GLASS_CLASSES)
+_GLASS_TABLE = np.isin(np.arange(256), GLASS_INDICES).astype(np.uint8)
 THIRDS = ("left", "forward", "right")
 """The three vertical strips of the view, in order; walkable shares and obstacle distances come per strip."""
 
@@ -36,7 +40,8 @@ class GlassSurface:
     a·x + b·y + c·z + d = 0. Distances are metres from the camera; `bearing_deg` is the horizontal angle of the
     region's centre, positive to the right of straight ahead. `ahead_m` is how far the wearer could walk straight
     on (within AHEAD_DEG either side) before meeting this glass, inf when the way ahead does not meet it (a glass
-    wall alongside). Without a plane (no depth around the region) the metric fields are None.
+    wall alongside). Without a plane (no depth around the region) the metric fields are None. `track_id` is the id
+    of the confirmed tracked plane (`glass_tracking`) the plane is, None for this frame's own fit.
     """
 
     name: str
@@ -48,6 +53,7 @@ class GlassSurface:
     width_m: float | None = None
     height_m: float | None = None
     ahead_m: float | None = None
+    track_id: int | None = None
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,8 @@ class SceneAnalysis:
     each third of the view (THIRDS order); `nearest_m` the near distance (5th percentile) of what is not floor in
     each third, None without depth. `obstacle_distance_m` is Algorithm 1's mean valid depth of the central
     region. `stuff_shares` is, per transparent stuff class, the share of pixels whose probability exceeds 0.5.
+    `off_pane` (bool HxW, None without depth) marks the pixels labelled window, glass door or glass wall whose depth
+    does not lie on their region's plane: seen through it, in front of it, or in a region without a plane.
     """
 
     timestamp_ns: int
@@ -82,6 +90,7 @@ class SceneAnalysis:
     stuff_shares: dict[str, float]
     glass: tuple[GlassSurface, ...]
     objects: tuple[SeenObject, ...]
+    off_pane: np.ndarray | None = None
 
     @property
     def has_depth(self) -> bool:
@@ -144,20 +153,29 @@ class SceneAnalyser:
     """Turns a frame and its segmentation into a SceneAnalysis; built once, used for every frame.
 
     Regions, planes, shares and distances are worked out on every GRID-th pixel; the filled depth and the
-    walkable mask come at the frame's full resolution.
+    walkable mask come at the frame's full resolution. Glass planes are tracked across the frames it is given
+    (`tracker`), so one analyser serves one stream of frames, in order; `tracking=False` analyses each frame on its
+    own (frames visited in any order, as a viewer seeks).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, tracking: bool = True) -> None:
         self._rays: OrderedDict[CameraIntrinsics, _Rays] = OrderedDict()
+        self.tracker = GlassTracker() if tracking else None
 
-    def analyse(self, frame: RGBDFrame, segmentation: Segmentation) -> SceneAnalysis:
-        """The scene analysis of one frame."""
+    def analyse(self, frame: RGBDFrame, segmentation: Segmentation,
+                world_from_camera: np.ndarray | None = None) -> SceneAnalysis:
+        """The scene analysis of one frame; with a pose (`world_from_camera`, else the frame's own) its glass planes
+        are tracked in the world."""
         heads = segmentation.heads
         depth = frame.depth if (frame.depth > 0).any() else None
         rays = self._ray_grid(frame.intrinsics)
-        up = _camera_up(frame.pose)
-        glass = _glass(heads.get("transparent"), depth, rays, up)
-        solid = _fill(depth, glass, rays) if depth is not None else None
+        if world_from_camera is None and frame.pose is not None:
+            world_from_camera = frame.pose.world_from_camera
+        pose = None if world_from_camera is None else np.asarray(world_from_camera, np.float64)
+        up = _camera_up(pose)
+        tracker = self.tracker if pose is not None else None  # without a pose there is no world to track in
+        glass = _glass(heads.get("transparent"), depth, rays, up, tracker, pose)
+        solid, on_pane = _fill(depth, glass, rays, tracker is not None) if depth is not None else (None, None)
         stuff = _stuff_masks(heads.get("transparent"))
         walkable = _walkable(heads, stuff, glass, solid, rays)
         small_solid = None if solid is None else solid[::GRID, ::GRID]
@@ -172,6 +190,7 @@ class SceneAnalyser:
             stuff_shares={name: float(mask[::GRID, ::GRID].mean()) for name, mask in stuff.items()},
             glass=tuple(found.surface for found in glass),
             objects=_objects(heads, small_solid, frame.intrinsics),
+            off_pane=None if on_pane is None else _off_pane(heads.get("transparent"), on_pane),
         )
 
     def _ray_grid(self, intrinsics: CameraIntrinsics) -> _Rays:
@@ -194,28 +213,42 @@ class _Found:
     box: tuple[slice, slice]
 
 
-def _glass(transparent: HeadSegmentation | None, depth: np.ndarray | None, rays: _Rays,
-           up: np.ndarray) -> list[_Found]:
+def _glass(transparent: HeadSegmentation | None, depth: np.ndarray | None, rays: _Rays, up: np.ndarray,
+           tracker: GlassTracker | None, pose: np.ndarray | None) -> list[_Found]:
     """Each connected window / glass door / glass wall region, with its plane where depth allows one.
 
-    A region whose own fit finds no plane may share a neighbour's: a glass wall often has too little measured
-    on it, while the glass door set into it has a frame.
+    With a tracker, a region on a confirmed tracked plane takes that plane. A region left without a plane may
+    share a neighbour's: a glass wall often has too little measured on it, while the glass door set into it has a
+    frame.
     """
     if transparent is None:
         return []
     regions = _glass_regions(transparent.labels)
     planes: list[Plane | None] = [None] * len(regions)
+    tracks: list[int | None] = [None] * len(regions)
     if depth is not None:
         small_depth, small_rays = np.ascontiguousarray(depth[::GRID, ::GRID]), rays.small
         evidence = [plane_evidence(small, small_depth, small_rays, up) for _name, _mask, small, _box in regions]
         planes = [fit_glass_plane(found) if small.mean() >= MIN_PLANE_SHARE else None
                   for found, (_name, _mask, small, _box) in zip(evidence, regions)]
-        fitted = [plane for plane in planes if plane is not None]
+        if tracker is not None and regions:
+            seen = [RegionGlass(name, _some_rays(small, small_rays), found, plane)
+                    for (name, _mask, small, _box), found, plane in zip(regions, evidence, planes)]
+            planes, tracks = (list(values) for values in zip(*tracker.update(seen, pose)))
+        fitted = [(plane, track) for plane, track in zip(planes, tracks) if plane is not None]
         for index, plane in enumerate(planes):
             if plane is None:
-                planes[index] = shared_plane(evidence[index], fitted)
-    return [_Found(_surface(name, mask, small, plane, rays, up), small, box)
-            for (name, mask, small, box), plane in zip(regions, planes)]
+                shared = shared_plane(evidence[index], [plane for plane, _track in fitted])
+                planes[index], tracks[index] = next(((plane, track) for plane, track in fitted if plane == shared),
+                                                    (None, None))
+    return [_Found(_surface(name, mask, small, plane, rays, up, track), small, box)
+            for (name, mask, small, box), plane, track in zip(regions, planes, tracks)]
+
+
+def _some_rays(small: np.ndarray, small_rays: np.ndarray) -> np.ndarray:
+    """The rays of at most MAX_RAYS of a region's grid cells, evenly spaced (the tracker needs no more)."""
+    cells = np.flatnonzero(small)
+    return small_rays.reshape(-1, 3)[cells[:: max(1, len(cells) // MAX_RAYS)]]
 
 
 def _glass_regions(labels: np.ndarray) -> list[tuple[str, np.ndarray, np.ndarray, tuple[slice, slice]]]:
@@ -241,7 +274,7 @@ def _glass_regions(labels: np.ndarray) -> list[tuple[str, np.ndarray, np.ndarray
 
 
 def _surface(name: str, mask: np.ndarray, small: np.ndarray, plane: tuple[float, float, float, float] | None,
-             rays: _Rays, up: np.ndarray) -> GlassSurface:
+             rays: _Rays, up: np.ndarray, track: int | None = None) -> GlassSurface:
     """A region's GlassSurface: share and bearing, and with a plane its distance, extent and distance ahead."""
     share = float(small.mean())
     columns = np.flatnonzero(small.any(axis=0)) * GRID
@@ -258,7 +291,7 @@ def _surface(name: str, mask: np.ndarray, small: np.ndarray, plane: tuple[float,
     distance = low_percentile(np.linalg.norm(points, axis=1), 5)
     width, height = _extent(points, np.asarray(plane[:3]), up)
     ahead = _ahead(plane, small, rays, up)
-    return GlassSurface(name, mask, share, bearing, plane, distance, width, height, ahead)
+    return GlassSurface(name, mask, share, bearing, plane, distance, width, height, ahead, track)
 
 
 def _ahead(plane: tuple[float, float, float, float], small: np.ndarray, rays: _Rays, up: np.ndarray) -> float:
@@ -292,9 +325,12 @@ def _rotated(vector: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
             + axis * float(axis @ vector) * (1 - np.cos(angle)))
 
 
-def _fill(depth: np.ndarray, glass: list[_Found], rays: _Rays) -> np.ndarray:
-    """The depth with each glass region replaced by its plane, except what was measured in front of the glass."""
+def _fill(depth: np.ndarray, glass: list[_Found], rays: _Rays, tracking: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The depth with each glass region replaced by its plane, except what was measured in front of the glass; and
+    the pixels on a pane (bool HxW): those replaced, while tracking only by a confirmed tracked plane (this frame's
+    own fit may be wrong, and would put glass into the map where there is none)."""
     solid = depth.copy()
+    on_pane = np.zeros(depth.shape, bool)
     for found in glass:
         plane = found.surface.plane
         if plane is None:
@@ -307,7 +343,16 @@ def _fill(depth: np.ndarray, glass: list[_Found], rays: _Rays) -> np.ndarray:
         replace = found.surface.mask[box] & (facing < 0) & (on_plane < MAX_FILL_M)
         replace &= ~((measured > 0) & (measured < on_plane - IN_FRONT_TOLERANCE_M))
         solid[box][replace] = on_plane[replace]
-    return solid
+        if found.surface.track_id is not None or not tracking:
+            on_pane[box] |= replace
+    return solid, on_pane
+
+
+def _off_pane(transparent: HeadSegmentation | None, on_pane: np.ndarray) -> np.ndarray:
+    """Pixels labelled transparent stuff whose depth is not their region's plane."""
+    if transparent is None:
+        return np.zeros(on_pane.shape, bool)
+    return cv2.LUT(transparent.labels, _GLASS_TABLE).view(bool) & ~on_pane
 
 
 def _extent(points: np.ndarray, normal: np.ndarray, up: np.ndarray) -> tuple[float, float]:
@@ -428,8 +473,8 @@ def low_percentile(values: np.ndarray, q: float) -> float:
     return float(np.partition(values, rank)[rank])
 
 
-def _camera_up(pose: Pose | None) -> np.ndarray:
+def _camera_up(world_from_camera: np.ndarray | None) -> np.ndarray:
     """World up in camera coordinates; without a pose, the camera is taken as level (up is -y)."""
-    if pose is None:
+    if world_from_camera is None:
         return np.array([0.0, -1.0, 0.0], np.float32)
-    return (pose.rotation.T @ np.array([0.0, 0.0, 1.0])).astype(np.float32)
+    return (world_from_camera[:3, :3].T @ np.array([0.0, 0.0, 1.0])).astype(np.float32)

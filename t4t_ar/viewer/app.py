@@ -70,7 +70,7 @@ class RecordingFeed:
 
     def __init__(self, reader: RecordingReader) -> None:
         self.reader = reader
-        self._analyser = SceneAnalyser()
+        self._analyser = SceneAnalyser(tracking=False)  # the user seeks in any order: each frame on its own
         self._cache: OrderedDict[int, FrameScene] = OrderedDict()
         self._lock = threading.Lock()
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import cv2
 import numpy as np
 import pytest
 
@@ -129,7 +130,7 @@ def test_frames_without_depth_give_no_distances(corridor):
     frame = corridor.frame(40)
     blind = dataclasses.replace(frame, depth=np.zeros_like(frame.depth))
     analysis = _analyse(blind)
-    assert analysis.depth is None and not analysis.has_depth
+    assert analysis.depth is None and not analysis.has_depth and analysis.off_pane is None
     assert analysis.obstacle_distance_m is None and analysis.nearest_m == (None, None, None)
     door = analysis.glass[0]
     assert door.name == "glass door" and door.plane is None and door.distance_m is None
@@ -165,3 +166,38 @@ def test_glass_wall_planes_mostly_lie_in_the_wall(glass_depth):
             else:
                 wrong.append((index, surface.name))
     assert right >= 6 and len(wrong) <= 1, wrong
+
+
+def test_labels_off_the_pane_are_marked(corridor):
+    # The door's plane is tracked over three frames; then the door's label spills 12 pixels around it and 80 down,
+    # as a network's may. The floor before the door pulls that frame's own fit 1.5 m nearer (hardly anything of a
+    # region may lie in front of its glass), but the tracked plane stays, and the floor is marked off the pane.
+    analyser = SceneAnalyser()
+    for index in (37, 38, 39):  # about 5 m from the door, with the floor before it in view
+        analyser.analyse(corridor.frame(index), OracleSegmenter().segment(corridor.frame(index)))
+    frame = corridor.frame(40)
+    door = frame.labels["transparent"] == GLASS_DOOR
+    grown = cv2.dilate(door.view(np.uint8), np.ones((25, 25), np.uint8))
+    grown = cv2.dilate(grown, np.ones((81, 1), np.uint8), anchor=(0, 80)).astype(bool)
+    labels = dict(frame.labels, transparent=np.where(grown, GLASS_DOOR, frame.labels["transparent"]).astype(np.uint8))
+    spilled = dataclasses.replace(frame, labels=labels)
+    analysis = analyser.analyse(spilled, OracleSegmenter().segment(spilled))
+    (surface,) = analysis.glass
+    assert surface.track_id is not None
+    assert surface.distance_m == pytest.approx(DOOR_Y - frame.pose.translation[1], abs=0.08)
+    spill = grown & ~door & (frame.depth > 0)
+    v, u = np.nonzero(spill)
+    before = _world_points(frame, frame.depth, spill)[:, 1] < DOOR_Y - 0.15
+    assert before.sum() > 10000 and analysis.off_pane[v[before], u[before]].all()
+    assert analysis.off_pane[door].mean() < 0.05  # the handles, 7 cm before the pane
+    assert not analysis.off_pane[~grown].any()
+
+
+def test_without_tracking_each_frame_stands_alone(corridor):
+    analyser = SceneAnalyser(tracking=False)
+    for index in (38, 39, 40):
+        frame = corridor.frame(index)
+        analysis = analyser.analyse(frame, OracleSegmenter().segment(frame))
+        (surface,) = analysis.glass
+        assert surface.track_id is None and surface.plane is not None
+        assert analysis.off_pane[surface.mask].mean() < 0.05  # the fill is this frame's own plane, on the pane
