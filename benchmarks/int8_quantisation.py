@@ -1,8 +1,10 @@
 """Does onnxruntime's static int8 quantisation pay off for Trans4Trans on this CPU?
 
 Exports the model, calibrates a static int8 copy (per-channel weights, QOperator format, the
-Linear and Conv layers) on generated frames, then times both and compares their argmax.
+Linear and Conv layers) on generated frames, then times both and compares their argmax on held-out
+synthetic frames (perception.backends.held_out_inputs).
 Usage: .venv/bin/python benchmarks/int8_quantisation.py [--variant tiny] [--heads dual] [--size 512]
+    [--weights CHECKPOINT (default: an untrained network)]
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ import onnx
 from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
 from onnxruntime.quantization.shape_inference import quant_pre_process
 
-from t4t_ar.bench import in_fresh_process, sample_image, timed_runs
+from t4t_ar.bench import argmax_labels, in_fresh_process, sample_image, timed_runs
 from t4t_ar.model import build_model
+from t4t_ar.model.weights import load_model
+from t4t_ar.perception.backends import agreement, held_out_inputs
 from t4t_ar.model.onnx import INPUT_NAME, OnnxSegmenter, export_onnx
 
 
@@ -60,7 +64,7 @@ def quantise(fp32: Path, folder: Path, size: int, calibration_frames: int) -> Pa
 
 def median_ms(path: Path, size: int, threads: int, runs: int) -> float:
     """Median time of one frame, measured in a fresh process as `t4t-ar bench` does."""
-    seconds, _peak = in_fresh_process(timed_runs, "onnxruntime", path, size, threads, 3, runs, True)
+    seconds, _peak, _labels = in_fresh_process(timed_runs, "onnxruntime", path, size, threads, 3, runs, True)
     return 1000 * statistics.median(seconds)
 
 
@@ -72,19 +76,19 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=10)
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--calibration-frames", type=int, default=16)
+    parser.add_argument("--weights", help="checkpoint (default: an untrained network of --variant and --heads)")
     args = parser.parse_args()
-    model = build_model(args.variant, args.heads).eval()
+    model = load_model(args.weights)[0] if args.weights else build_model(args.variant, args.heads).eval()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         fp32 = export_onnx(model, folder / "fp32.onnx", args.size)
         int8 = quantise(fp32, folder, args.size, args.calibration_frames)
         report = {name: {"median_ms": median_ms(path, args.size, args.threads, args.runs)}
                   for name, path in (("fp32", fp32), ("int8", int8))}
-        image = sample_image(args.size, seed=7)
-        reference, quantised = OnnxSegmenter(fp32)(image), OnnxSegmenter(int8)(image)
-    report["argmax_agreement"] = {
-        head: float((reference[head].argmax(1) == quantised[head].argmax(1)).mean()) for head in reference
-    }
+        frames = held_out_inputs((args.size, args.size))
+        reference, quantised = OnnxSegmenter(fp32), OnnxSegmenter(int8)
+        agreements = [agreement(argmax_labels(reference(image)), argmax_labels(quantised(image))) for image in frames]
+    report["argmax_agreement"] = {head: float(np.mean([share[head] for share in agreements])) for head in agreements[0]}
     report["int8_speedup"] = report["fp32"]["median_ms"] / report["int8"]["median_ms"]
     print(json.dumps(report, indent=2))
 

@@ -1,7 +1,8 @@
-"""Speed and memory of the model's backends on this machine, next to its matrix-multiply peak.
+"""Speed and memory of the model's backends and precision variants on this machine, next to its matrix-multiply peak.
 
-Each backend and the matmul peak are measured in a fresh process of their own, so that one
-runtime's spinning thread pool or memory never counts against another.
+Each variant and the matmul peak are measured in a fresh process of their own, so that one runtime's spinning
+thread pool or memory never counts against another. Each variant's argmax on the timed image is compared with
+torch fp32's, and the fastest variant that agrees on at least 99% of every head's pixels is reported as the best.
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ from t4t_ar.model.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from t4t_ar.model.complexity import full_flops
 from t4t_ar.model.trans4trans import Trans4Trans
 
-BACKENDS: tuple[str, ...] = ("torch", "onnxruntime")
+BACKENDS: tuple[str, ...] = ("torch", "onnxruntime", "torch-bf16")
+"""Every variant a bench can time; `all` times those offered on this CPU (perception.backends.offered_variants)."""
 
 
 @dataclass(frozen=True)
@@ -50,11 +52,13 @@ class BackendTiming:
         }
 
 
-def sample_image(size: int, seed: int = 0) -> np.ndarray:
-    """A smooth, image-like random frame, normalised as the model expects: (1, 3, size, size)."""
+def sample_image(size: int | tuple[int, int], seed: int = 0) -> np.ndarray:
+    """A smooth, image-like random frame, normalised as the model expects: (1, 3, height, width) for `size`, one
+    side or (height, width)."""
     generator = torch.Generator().manual_seed(seed)
     coarse = torch.rand(1, 3, 8, 8, generator=generator)
-    rgb = F.interpolate(coarse, size=(size, size), mode="bicubic", align_corners=False).clamp(0, 1)
+    shape = (size, size) if isinstance(size, int) else tuple(size)
+    rgb = F.interpolate(coarse, size=shape, mode="bicubic", align_corners=False).clamp(0, 1)
     mean = torch.from_numpy(IMAGENET_MEAN).view(1, 3, 1, 1)
     std = torch.from_numpy(IMAGENET_STD).view(1, 3, 1, 1)
     return ((rgb - mean) / std).numpy()
@@ -97,14 +101,15 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def _runner(backend: str, model: Trans4Trans | Path, threads: int) -> Callable[[np.ndarray], object]:
-    """A function that runs one frame on the named backend (a model for torch, an ONNX file otherwise)."""
-    if backend == "torch":
+def _runner(backend: str, model: Trans4Trans | Path, threads: int) -> Callable[[np.ndarray], dict]:
+    """A function that runs one frame on the named variant (a model for torch, an ONNX file otherwise)."""
+    if backend.startswith("torch"):
         torch.set_num_threads(threads)
         model = model.eval()
+        bf16 = backend == "torch-bf16"
 
-        def run_torch(image: np.ndarray) -> object:
-            with torch.inference_mode():
+        def run_torch(image: np.ndarray) -> dict:
+            with torch.inference_mode(), torch.autocast("cpu", torch.bfloat16, enabled=bf16):
                 return model(torch.from_numpy(image))
 
         return run_torch
@@ -113,10 +118,18 @@ def _runner(backend: str, model: Trans4Trans | Path, threads: int) -> Callable[[
     return OnnxSegmenter(model, threads)
 
 
+def argmax_labels(outputs: dict) -> dict[str, np.ndarray]:
+    """Per head, the class of each pixel of one frame's logits (torch tensors or arrays of shape (1, C, H, W))."""
+    as_arrays = {head: value.float().numpy() if isinstance(value, torch.Tensor) else value
+                 for head, value in outputs.items()}
+    return {head: value[0].argmax(0).astype(np.uint8) for head, value in as_arrays.items()}
+
+
 def timed_runs(
-    backend: str, model: Trans4Trans | Path, size: int, threads: int, warmup: int, runs: int, progress: bool
-) -> tuple[tuple[float, ...], float]:
-    """In the current process: warm up, time `runs` frames; returns (seconds, peak MiB)."""
+    backend: str, model: Trans4Trans | Path, size: int | tuple[int, int], threads: int, warmup: int, runs: int,
+    progress: bool,
+) -> tuple[tuple[float, ...], float, dict[str, np.ndarray]]:
+    """In the current process: warm up, time `runs` frames; returns (seconds, peak MiB, the frame's labels)."""
     image = sample_image(size)
     reset_peak_rss()
     run = _runner(backend, model, threads)
@@ -124,7 +137,7 @@ def timed_runs(
         run(image)
     bar = tqdm(range(runs), desc=f"{backend:>12}", unit="frame", disable=not progress, leave=False)
     seconds = tuple(_seconds(lambda: run(image)) for _ in bar)
-    return seconds, peak_rss_mb()
+    return seconds, peak_rss_mb(), argmax_labels(run(image))
 
 
 def in_fresh_process(function: Callable, *args: object) -> object:
@@ -135,29 +148,50 @@ def in_fresh_process(function: Callable, *args: object) -> object:
 
 
 def resolve_backends(name: str) -> tuple[str, ...]:
-    """`all` or one backend name, checked."""
+    """`all` (every variant offered on this CPU) or one variant's name, checked."""
+    from t4t_ar.perception.backends import offered_variants
+
     if name == "all":
-        return BACKENDS
+        return offered_variants()
     if name not in BACKENDS:
-        raise ValueError(f"unknown backend {name!r}; valid: {', '.join(BACKENDS)}, all")
+        raise ValueError(f"unknown backend {name!r}; valid: torch, onnxruntime, all, or a precision variant: "
+                         f"{', '.join(BACKENDS[2:])}")
     return (name,)
+
+
+def _best(trials: list) -> dict[str, object] | None:
+    """The fastest trial that agrees with fp32, as the report gives it (None when none does)."""
+    from t4t_ar.perception.backends import VARIANTS, fastest
+
+    try:
+        best = fastest(trials)
+    except ValueError:
+        return None
+    backend, precision = VARIANTS[best.variant]
+    return {"variant": best.variant, "backend": backend, "precision": precision, "median_ms": best.median_ms}
 
 
 def run_benchmark(
     model: Trans4Trans,
-    size: int,
+    size: int | tuple[int, int],
     backends: Iterable[str],
     threads: int,
     warmup: int = 3,
     runs: int = 10,
     progress: bool = True,
 ) -> dict[str, object]:
-    """Time each backend and measure the matmul peak: {backend: figures, "matmul_peak_gflops_per_s": …}."""
+    """Time each variant and measure the matmul peak: {variant: figures, "best": the fastest variant that agrees
+    with fp32, "matmul_peak_gflops_per_s": …}; `size` is one side or (height, width)."""
+    from t4t_ar.perception.backends import VARIANTS, Trial, agreement
+
     if runs < 1 or warmup < 0:
         raise ValueError(f"runs must be at least 1 and warm-up at least 0, got {runs} and {warmup}")
     model = model.eval()
+    size = (size, size) if isinstance(size, int) else tuple(size)
     gflops = full_flops(model, torch.from_numpy(sample_image(size))) / 1e9
-    report: dict[str, object] = {"gflops_full": gflops, "threads": threads}
+    reference = argmax_labels(_runner("torch", model, threads)(sample_image(size)))
+    report: dict[str, object] = {"gflops_full": gflops, "threads": threads, "size": list(size)}
+    trials = []
     with tempfile.TemporaryDirectory(prefix="t4t-ar-bench-") as tmp:
         for backend in backends:
             subject: Trans4Trans | Path = model
@@ -165,8 +199,12 @@ def run_benchmark(
                 from t4t_ar.model.onnx import export_onnx
 
                 subject = export_onnx(model, Path(tmp) / "model.onnx", size)
-            seconds, peak = in_fresh_process(timed_runs, backend, subject, size, threads, warmup, runs, progress)
-            report[backend] = BackendTiming(backend, seconds, peak, gflops).as_dict()
+            seconds, peak, labels = in_fresh_process(timed_runs, backend, subject, size, threads, warmup, runs,
+                                                     progress)
+            trials.append(Trial(backend, 1000 * statistics.median(seconds), agreement(reference, labels)))
+            report[backend] = {**BackendTiming(backend, seconds, peak, gflops).as_dict(),
+                               "precision": VARIANTS[backend][1], "agreement": dict(trials[-1].agreement)}
+    report["best"] = _best(trials)
     peak_gflops = in_fresh_process(matmul_peak_gflops, threads)
     report["matmul_peak_gflops_per_s"] = peak_gflops
     report["floor_ms"] = 1000 * gflops / peak_gflops

@@ -60,9 +60,14 @@ def build_parser() -> argparse.ArgumentParser:
                         "marked as such")
     export.add_argument("-o", "--output", required=True, help="the .onnx file to write")
 
-    bench = commands.add_parser("bench", help="time the model on this machine's backends")
+    bench = commands.add_parser("bench", help="time the model on this machine's backends and precision variants",
+                                conflict_handler="resolve")
     _add_model_arguments(bench)
-    bench.add_argument("--backend", default="all", help="torch, onnxruntime or all (default: all)")
+    bench.add_argument("--size", default="512", help="input WxH or one side, multiples of 32 (default: 512)")
+    bench.add_argument("--weights", help="checkpoint to time and check against fp32 (default: an untrained network "
+                       "of --variant and --heads)")
+    bench.add_argument("--backend", default="all", help="torch, onnxruntime, torch-bf16, or all: every one offered "
+                       "on this CPU (bf16 only with AMX or AVX-512 BF16) (default: all)")
     bench.add_argument("--threads", type=int, default=os.cpu_count() or 1, help="threads (default: all cores)")
     bench.add_argument("--runs", type=int, default=10, help="timed runs (default: 10)")
     bench.add_argument("--warmup", type=int, default=3, help="untimed warm-up runs (default: 3)")
@@ -217,17 +222,21 @@ def _export_model(args: argparse.Namespace):
 
 def cmd_bench(args: argparse.Namespace) -> None:
     from t4t_ar.bench import resolve_backends, run_benchmark
+    from t4t_ar.model import build_model
+    from t4t_ar.model.weights import load_model
 
     backends = resolve_backends(args.backend)
     for flag, value, least in (("--threads", args.threads, 1), ("--runs", args.runs, 1), ("--warmup", args.warmup, 0)):
         if value < least:
             raise UserError(f"{flag} {value} must be at least {least}")
-    model = _build(args)
-    report = run_benchmark(model, args.size, backends, args.threads, args.warmup, args.runs, progress=not args.json)
+    height, width = _parse_model_size(args.size)
+    model = load_model(args.weights)[0] if args.weights else build_model(args.variant, args.heads, args.embed_dim)
+    report = run_benchmark(model, (height, width), backends, args.threads, args.warmup, args.runs,
+                           progress=not args.json)
     if args.json:
         print(json.dumps(report, indent=2))
         return
-    print(f"Trans4Trans-{model.variant} ({', '.join(model.head_names)}) at {args.size}x{args.size}, "
+    print(f"Trans4Trans-{model.variant} ({', '.join(model.head_names)}) at {width}x{height}, "
           f"{args.threads} threads, {report['gflops_full']:.1f} GFLOP a frame (full count)")
     floor = report["floor_ms"]
     for backend in backends:
@@ -235,12 +244,16 @@ def cmd_bench(args: argparse.Namespace) -> None:
         print(
             f"  {backend:>12}: median {row['median_ms']:7.1f} ms (min {row['min_ms']:.1f}, max {row['max_ms']:.1f}), "
             f"{row['fps']:5.2f} fps, {row['gflops_per_s']:6.1f} GFLOP/s, peak {row['peak_rss_mb']:.0f} MiB, "
-            f"{row['median_ms'] / floor:.2f}x the floor"
+            f"{row['median_ms'] / floor:.2f}x the floor, argmax as fp32 on "
+            + " / ".join(f"{100 * share:.2f}%" for share in row["agreement"].values())
         )
     print(f"  matmul peak {report['matmul_peak_gflops_per_s']:.1f} GFLOP/s; floor {floor:.1f} ms a frame")
     if set(BACKEND_PAIR) <= set(backends):
         ratio = report["onnxruntime"]["median_ms"] / report["torch"]["median_ms"]
         print(f"  onnxruntime / torch time: {ratio:.2f}")
+    best = report["best"]
+    print(f"  best: {best['variant']} ({best['median_ms'] / floor:.2f}x the floor)" if best else
+          "  best: none agrees with fp32 on 99% of every head's pixels")
 
 
 def cmd_record(args: argparse.Namespace) -> int:

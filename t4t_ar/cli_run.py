@@ -39,15 +39,22 @@ def add_run_parsers(commands: argparse._SubParsersAction) -> None:
 
 
 def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--segmenter", default="onnxruntime", choices=("onnxruntime", "torch", "oracle"),
-                        help="onnxruntime (default), torch, or oracle (the source's ground-truth labels)")
+    parser.add_argument("--segmenter", default="auto", choices=("auto", "onnxruntime", "torch", "torch-bf16", "oracle"),
+                        help="auto (default: the fastest of the others that agrees with fp32 here, measured once), "
+                             "onnxruntime, torch, torch-bf16, or oracle (the source's ground-truth labels)")
     parser.add_argument("--weights", help="checkpoint (default: the bundled demo weights)")
     parser.add_argument("--allow-untrained", action="store_true",
                         help="run weights known to be untrained (an export of --weights random, ImageNet encoder "
                              "weights alone)")
     parser.add_argument("--palette", default="high-contrast", help="overlay palette name or file")
     parser.add_argument("--interval", type=float, default=2.0, help="seconds between announcements (default: 2)")
-    parser.add_argument("--segment-every", type=int, default=1, help="segment every K-th frame (default: 1)")
+    parser.add_argument("--segment-every", type=_every, default=None, metavar="auto|K",
+                        help="auto (default): the network runs in its own worker on the newest frame whenever it is "
+                             "free, and frames in between get its labels reprojected (which frames it sees depends "
+                             "on the machine's speed); K: on every K-th frame, the same frames every run")
+    parser.add_argument("--realtime", action="store_true",
+                        help="play a recording, folder or synthetic scene at its own clock, dropping frames rather "
+                             "than falling behind, as a live camera (a RealSense is always live)")
     parser.add_argument("--colour-by", default="palette", choices=("palette", "rgb"),
                         help="point cloud colours (default: palette)")
     parser.add_argument("--ply", metavar="MAP.ply", help="also write the voxel world map as PLY")
@@ -56,6 +63,19 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--view", action="store_true",
                         help="watch the run in the browser as it goes, then play the recording back there")
     add_server_options(parser)
+
+
+def _every(text: str) -> int | None:
+    """--segment-every: auto (None) or a whole number of frames, at least 1."""
+    if text == "auto":
+        return None
+    try:
+        every = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither auto nor a whole number of frames") from None
+    if every < 1:
+        raise argparse.ArgumentTypeError(f"{every} must be at least 1 (every frame)")
+    return every
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -123,7 +143,7 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
 
     try:
         with source, live_recording(output, metadata) as writer, SpeechQueue(Speaker()) as speech:
-            summary = run(frames_of(source, pipeline), pipeline, writer, speech, on_frame=on_frame)
+            summary = run(frames_of(source, pipeline, args.realtime), pipeline, writer, speech, on_frame=on_frame)
     except BaseException as error:  # the recording says what it kept (see t4t_ar.outputs)
         bar.close()
         if live is not None:
@@ -228,9 +248,21 @@ def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Pa
     from t4t_ar.pipeline import STAGES
 
     lines = [f"wrote {output}: {summary.frames} frames from {source} in {summary.wall_s:.1f} s",
-             f"  segmenter   {segmenter}; {summary.segmented} frames segmented"]
+             f"  segmenter   {segmenter}; {summary.segmented} frames segmented, {summary.reprojected} drawn from "
+             "reprojected labels"]
     if summary.skipped:
         lines.append(f"  skipped     {len(summary.skipped)} frames (first: {summary.skipped[0]})")
+    figures = summary.as_dict()
+    if summary.realtime:
+        lines.append(f"  real time   {summary.dropped} frames dropped to keep up; the network ran "
+                     f"{figures['segmentation_fps'] or 0:.1f} times a second")
+    if figures["latency_ms"]:
+        lines.append(f"  latency     capture to overlay {figures['latency_ms']['median']:.0f} ms median, "
+                     f"{figures['latency_ms']['p95']:.0f} ms p95; labels {figures['label_age_ms']['median']:.0f} ms "
+                     "old (median)")
+    if summary.warning_audio_s:
+        lines.append(f"  warnings    glass warning audio ready {1000 * max(summary.warning_audio_s):.0f} ms after "
+                     "its frame at most")
     times = ", ".join(f"{stage} {summary.mean_ms(stage):.1f}" for stage in STAGES)
     lines.append(f"  ms a frame  {times}; all but the network {summary.per_frame_ms():.1f}")
     spoken, vibrations = summary.events.get("speech", 0), summary.events.get("vibration", 0)

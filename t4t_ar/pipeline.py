@@ -1,10 +1,11 @@
 """The perception pipeline: frames in, an AR recording out (segmentation, scene analysis, guidance with speech,
 fusion, overlays), with the time each stage took.
 
-Per frame: segment (every k-th frame; the latest labels are reused in between), analyse, guide, fuse, draw the
-overlay, record. Drawing and recording run on a background thread, one frame behind, and speech is synthesised
-on another and recorded with the frame during which it is ready. A frame that fails is reported and skipped; the recording
-stays valid whatever happens.
+Per frame: the pose, the labels (`perception/label_feed.py`: the network runs in its own worker on the newest
+frame, and between its results the newest labels are reprojected into the frame), analysis, guidance, fusion,
+then the overlay and the recording. Drawing and recording run on a background thread, one frame behind; speech
+is synthesised on another, from the moment guidance asks for it, and recorded with the frame during which it is
+ready. A frame that fails is reported and skipped; the recording stays valid whatever happens.
 """
 
 from __future__ import annotations
@@ -22,90 +23,125 @@ import numpy as np
 
 from t4t_ar.frames import Pose, RGBDFrame
 from t4t_ar.perception.fusion import PointCloud, VoxelMap, frame_cloud
-from t4t_ar.perception.guidance import SPEECH, FeedbackEvent, Guide, GuidanceConfig
+from t4t_ar.perception.guidance import SPEECH, FeedbackEvent, Guide, GuidanceConfig, Priority
+from t4t_ar.perception.label_feed import FrameLabels, LabelFeed
 from t4t_ar.perception.poses import PoseTracker
 from t4t_ar.perception.scene import SceneAnalyser, SceneAnalysis
 from t4t_ar.perception.segmentation import Segmentation
 from t4t_ar.perception.segmenter import Segmenter, SegmenterError
 from t4t_ar.perception.speech import SpeechQueue
-from t4t_ar.record.codec import encode_overlay
+from t4t_ar.record.codec import encode_labels_source, encode_overlay
 from t4t_ar.record.events import encode_audio, encode_event
 from t4t_ar.record.points import encode_points
-from t4t_ar.record.schema import AUDIO_TOPIC, OVERLAY_TOPIC, POINTS_TOPIC
+from t4t_ar.record.schema import AUDIO_TOPIC, LABELS_SOURCE_TOPIC, OVERLAY_TOPIC, POINTS_TOPIC
 from t4t_ar.record.writer import RecordingWriter
 from t4t_ar.render.overlay import OverlayRenderer
 
-STAGES = ("segment", "analyse", "guide", "fuse", "overlay", "record")
-"""The stages whose time a run reports, in the order they run."""
+STAGES = ("segment", "reproject", "analyse", "guide", "fuse", "overlay", "record")
+"""The stages whose time a run reports, in the order they run (segment: the network, in its own worker)."""
 
 
 @dataclass(frozen=True)
 class PipelineOptions:
-    """How a run works: how often to segment, how clouds are made and coloured, what to warn about."""
+    """How a run works: how often to segment (None: whenever the network is free), how clouds are made and
+    coloured."""
 
-    segment_every: int = 1
+    segment_every: int | None = None
     cloud_stride: int = 8
     colour_by: str = "palette"
     map_voxel_m: float = 0.05
 
     def __post_init__(self) -> None:
-        if self.segment_every < 1:
-            raise ValueError(f"--segment-every {self.segment_every} must be at least 1")
+        if self.segment_every is not None and self.segment_every < 1:
+            raise ValueError(f"the network must run at least every frame, got every {self.segment_every}")
         if self.cloud_stride < 1:
             raise ValueError(f"point cloud stride {self.cloud_stride} must be at least 1")
         if self.colour_by not in ("palette", "rgb"):
-            raise ValueError(f"--colour-by {self.colour_by!r}: choose palette or rgb")
+            raise ValueError(f"point cloud colours {self.colour_by!r}: choose palette or rgb")
 
 
 @dataclass(frozen=True)
 class FrameResult:
-    """Everything the pipeline made of one frame."""
+    """Everything the pipeline made of one frame; `captured_s` is when the frame was there to be processed
+    (time.perf_counter)."""
 
     frame: RGBDFrame
-    segmentation: Segmentation
+    labels: FrameLabels
     analysis: SceneAnalysis
     events: list[FeedbackEvent]
     overlay: np.ndarray | None
     cloud: PointCloud | None
     world_from_camera: np.ndarray
+    captured_s: float = 0.0
+
+    @property
+    def segmentation(self) -> Segmentation:
+        """The labels the frame was analysed and drawn with (fresh or reprojected)."""
+        return self.labels.segmentation
 
 
 @dataclass
 class RunSummary:
-    """What a run did: frames, skipped frames and why, time per stage, events."""
+    """What a run did: frames, skipped and dropped frames, time per stage, latency, events."""
 
     frames: int = 0
     segmented: int = 0
+    reprojected: int = 0
+    dropped: int = 0
     skipped: list[str] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=lambda: defaultdict(float))
+    latencies_s: list[float] = field(default_factory=list)
+    label_ages_s: list[float] = field(default_factory=list)
+    warning_audio_s: list[float] = field(default_factory=list)
     events: dict[str, int] = field(default_factory=lambda: defaultdict(int))
     spoken: list[str] = field(default_factory=list)
     audio_clips: int = 0
     map_voxels: int = 0
     wall_s: float = 0.0
+    realtime: bool = False
     warnings: list[str] = field(default_factory=list)
 
     def mean_ms(self, stage: str) -> float:
-        """Mean milliseconds a frame of `stage` (segment: per segmented frame)."""
-        count = self.segmented if stage == "segment" else self.frames
+        """Mean milliseconds a frame of `stage` (segment: per segmented frame; reproject: per reprojected frame)."""
+        count = {"segment": self.segmented, "reproject": self.reprojected}.get(stage, self.frames)
         return 1000 * self.seconds.get(stage, 0.0) / count if count else 0.0
 
     def per_frame_ms(self) -> float:
         """Mean milliseconds a frame of every stage but the network, added up (recording runs on its own thread
         alongside the next frame, so the wall-clock time a frame can be less)."""
-        return sum(self.mean_ms(stage) for stage in STAGES if stage != "segment")
+        total = sum(self.mean_ms(stage) for stage in STAGES if stage not in ("segment", "reproject"))
+        return total + (1000 * self.seconds.get("reproject", 0.0) / self.frames if self.frames else 0.0)
 
     def as_dict(self) -> dict:
         """Plain values, for JSON."""
+        wall = self.wall_s
         return {
-            "frames": self.frames, "segmented": self.segmented, "skipped": list(self.skipped),
+            "frames": self.frames, "segmented": self.segmented, "reprojected": self.reprojected,
+            "dropped": self.dropped, "skipped": list(self.skipped), "realtime": self.realtime,
             "mean_ms": {stage: round(self.mean_ms(stage), 3) for stage in STAGES},
             "per_frame_ms_without_network": round(self.per_frame_ms(), 3),
+            "segmentation_fps": round(self.segmented / wall, 3) if wall else None,
+            "latency_ms": _spread_ms(self.latencies_s),
+            "label_age_ms": _spread_ms(self.label_ages_s),
+            "glass_warning_audio_ms": [round(1000 * value, 1) for value in self.warning_audio_s],
             "events": dict(self.events), "spoken": list(self.spoken), "audio_clips": self.audio_clips,
-            "map_voxels": self.map_voxels, "wall_s": round(self.wall_s, 3),
-            "wall_ms_per_frame": round(1000 * self.wall_s / self.frames, 3) if self.frames else None,
+            "map_voxels": self.map_voxels, "wall_s": round(wall, 3),
+            "wall_ms_per_frame": round(1000 * wall / self.frames, 3) if self.frames else None,
             "warnings": list(self.warnings),
         }
+
+
+def _spread_ms(values_s: list[float]) -> dict[str, float] | None:
+    """Median, 95th percentile and largest of some durations, in milliseconds (None for none)."""
+    if not values_s:
+        return None
+    median, p95 = np.percentile(values_s, [50, 95])
+    return {"median": round(1000 * float(median), 1), "p95": round(1000 * float(p95), 1),
+            "max": round(1000 * max(values_s), 1)}
+
+
+STALE_LABELS_S = 1.0
+"""Labels older than this are said to be so: the network has fallen behind and guidance rests on reprojection."""
 
 
 class Pipeline:
@@ -115,39 +151,41 @@ class Pipeline:
                  guidance: GuidanceConfig = GuidanceConfig(), options: PipelineOptions = PipelineOptions(),
                  warn: Callable[[str], None] | None = None) -> None:
         self.segmenter, self.renderer, self.options = segmenter, renderer, options
+        self.feed = LabelFeed(segmenter, options.segment_every)
         self.analyser = SceneAnalyser()
         self.guide = Guide(guidance)
         self.poses = PoseTracker()
         self.map = VoxelMap(options.map_voxel_m)
         self.summary = RunSummary()
         self.warn = warn or (lambda text: print(f"t4t-ar: warning: {text}", file=sys.stderr))
-        self._latest: Segmentation | None = None
         self._colour_table = renderer.tables.colour if options.colour_by == "palette" else None
-        self._warned_no_depth = False
+        self._warned: set[str] = set()
 
-    def process(self, frame: RGBDFrame, index: int) -> FrameResult:
-        """Segmentation, analysis, guidance and fusion of frame `index` of the stream (`draw` adds the overlay)."""
+    def process(self, frame: RGBDFrame, index: int, captured_s: float | None = None) -> FrameResult:
+        """Pose, labels, analysis, guidance and fusion of frame `index` of the stream (`draw` adds the overlay)."""
         timer = _Timer(self.summary.seconds)
-        if self._latest is None or index % self.options.segment_every == 0:
-            with timer("segment"):
-                self._latest = self.segmenter.segment(frame)
-            self.summary.segmented += 1
-        segmentation = self._latest
+        captured_s = time.perf_counter() if captured_s is None else captured_s
+        with timer("fuse"):
+            world_from_camera = self.poses.pose(frame, frame.depth if (frame.depth > 0).any() else None)
+        labels = self.feed.labels(frame, index, world_from_camera)
+        self._count_labels(labels, frame)
         with timer("analyse"):
-            analysis = self.analyser.analyse(frame, segmentation)
+            analysis = self.analyser.analyse(frame, labels.segmentation, world_from_camera)
         if not analysis.has_depth:
-            self._no_depth()
+            self._warn_once("depth", "frames without depth: guidance gives no obstacle distances and glass is not "
+                            "filled")
         with timer("guide"):
             events = self.guide.update(analysis)
         with timer("fuse"):
-            world_from_camera = self.poses.pose(frame, analysis.depth)
             cloud = None
             if analysis.depth is not None:
-                regions = self.renderer.regions(segmentation.labels)
+                regions = self.renderer.regions(labels.segmentation.labels)
+                if analysis.off_pane is not None:  # glass labels off their pane are fused as nothing highlighted
+                    regions = np.where(analysis.off_pane, np.uint8(0), regions)
                 cloud = frame_cloud(analysis.depth, frame.intrinsics, world_from_camera, frame.rgb, regions,
                                     self._colour_table, stride=self.options.cloud_stride)
                 self.map.integrate(cloud)
-        return FrameResult(frame, segmentation, analysis, events, None, cloud, world_from_camera)
+        return FrameResult(frame, labels, analysis, events, None, cloud, world_from_camera, captured_s)
 
     def draw(self, result: FrameResult) -> FrameResult:
         """The result with its overlay drawn (the recorder thread does this, alongside the next frame's work)."""
@@ -156,10 +194,24 @@ class Pipeline:
                                            depth_is_solid=True)
         return dataclasses.replace(result, overlay=overlay)
 
-    def _no_depth(self) -> None:
-        if not self._warned_no_depth:
-            self._warned_no_depth = True
-            text = "frames without depth: guidance gives no obstacle distances and glass is not filled"
+    def close(self) -> None:
+        """Stops the network's worker."""
+        self.feed.close()
+
+    def _count_labels(self, labels: FrameLabels, frame: RGBDFrame) -> None:
+        """The network's and the reprojection's work so far, and this frame's label age, into the summary."""
+        summary, feed = self.summary, self.feed
+        summary.segmented, summary.reprojected = feed.segmented, feed.reprojected
+        summary.seconds["segment"], summary.seconds["reproject"] = feed.network_seconds, feed.reproject_seconds
+        age_s = labels.age_ns(frame) / 1e9
+        summary.label_ages_s.append(age_s)
+        if age_s > STALE_LABELS_S:
+            self._warn_once("stale", f"the network fell {age_s:.1f} s behind the frames: labels were reprojected "
+                            "from older frames")
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
             self.summary.warnings.append(text)
             self.warn(text)
 
@@ -183,19 +235,21 @@ class _Timer:
         self.totals[self._stage] += time.perf_counter() - self._start
 
 
-def record_result(writer: RecordingWriter, result: FrameResult, speech: SpeechQueue) -> int:
-    """Writes one frame's recording messages; returns the number of audio clips written with it."""
-    frame = result.frame
+def record_result(writer: RecordingWriter, result: FrameResult, index: int, speech: SpeechQueue) -> int:
+    """Writes the messages of frame `index` of the run; returns the number of audio clips written with it."""
+    frame, labels = result.frame, result.labels
     pose = frame.pose or Pose(result.world_from_camera)
-    writer.write_frame(dataclasses.replace(frame, pose=pose, labels=result.segmentation.labels))
+    writer.write_frame(dataclasses.replace(frame, pose=pose, labels=labels.segmentation.labels))
     stamp = frame.timestamp_ns
+    source = encode_labels_source(labels.source_index, index - labels.source_index, labels.age_ns(frame),
+                                  labels.reprojected)
+    writer.write_message(LABELS_SOURCE_TOPIC, source, stamp)
     writer.write_message(OVERLAY_TOPIC, encode_overlay(result.overlay, stamp), stamp)
     if result.cloud is not None and len(result.cloud.points):
         writer.write_message(POINTS_TOPIC, encode_points(result.cloud, stamp), stamp)
     for event in result.events:
         for topic, message in encode_event(event):
             writer.write_message(topic, message, stamp)
-        speech.submit(event)
     return write_audio(writer, speech.ready(), stamp)
 
 
@@ -208,9 +262,11 @@ def write_audio(writer: RecordingWriter, clips: Iterable, stamp: int) -> int:
     return count
 
 
-def run(frames: Iterable[RGBDFrame], pipeline: Pipeline, writer: RecordingWriter, speech: SpeechQueue,
-        on_frame: Callable[[FrameResult], None] | None = None) -> RunSummary:
-    """Runs the pipeline over `frames` into `writer`; a failing frame is reported and skipped.
+def run(frames: Iterable[RGBDFrame | tuple[RGBDFrame, float]], pipeline: Pipeline, writer: RecordingWriter,
+        speech: SpeechQueue, on_frame: Callable[[FrameResult], None] | None = None) -> RunSummary:
+    """Runs the pipeline over `frames` into `writer`; a failing frame is reported and skipped. Frames may come
+    with the time they were captured (time.perf_counter; see sources.realtime), else they count as captured when
+    they arrive.
 
     The caller closes the writer; an interruption (Ctrl-C) leaves every frame written so far readable.
     """
@@ -218,19 +274,27 @@ def run(frames: Iterable[RGBDFrame], pipeline: Pipeline, writer: RecordingWriter
     start = time.perf_counter()
     recorder = _Recorder(writer, speech, pipeline, on_frame)
     try:
-        for index, frame in enumerate(frames):
+        for index, item in enumerate(frames):
+            frame, captured_s = item if isinstance(item, tuple) else (item, time.perf_counter())
             try:
-                result = pipeline.process(frame, index)
+                result = pipeline.process(frame, index, captured_s)
             except SegmenterError:
                 raise
             except Exception as error:  # one bad frame must not end the run or damage the recording
                 _skip(pipeline, index, error)
                 continue
+            for event in result.events:
+                speech.submit(event, since_s=captured_s)
             recorder.submit(index, result)
     finally:
-        recorder.close()
-        summary.map_voxels = len(pipeline.map)
-        summary.wall_s = time.perf_counter() - start
+        try:
+            recorder.close()
+        finally:
+            pipeline.close()
+            summary.map_voxels = len(pipeline.map)
+            summary.wall_s = time.perf_counter() - start
+            summary.warning_audio_s = [seconds for event, seconds in speech.ready_after_s()
+                                       if event.kind == SPEECH and event.priority == Priority.GLASS_AHEAD]
     return summary
 
 
@@ -253,7 +317,7 @@ class _Recorder:
     def submit(self, index: int, result: FrameResult) -> None:
         """Queues one frame's overlay and messages, after the previous frame's are written."""
         self.wait()
-        self._pending = (index, result, self._pool.submit(self._record, result))
+        self._pending = (index, result, self._pool.submit(self._record, index, result))
 
     def wait(self) -> None:
         """Waits for the frame in flight and counts it (or reports it skipped)."""
@@ -285,10 +349,11 @@ class _Recorder:
                 self.pipeline.summary.audio_clips += write_audio(self.writer, self.speech.drain(), self._last_stamp)
             self._pool.shutdown(wait=True)
 
-    def _record(self, result: FrameResult) -> tuple[int, FrameResult]:
+    def _record(self, index: int, result: FrameResult) -> tuple[int, FrameResult]:
         result = self.pipeline.draw(result)
+        self.pipeline.summary.latencies_s.append(time.perf_counter() - result.captured_s)
         with _Timer(self.pipeline.summary.seconds)("record"):
-            return record_result(self.writer, result, self.speech), result
+            return record_result(self.writer, result, index, self.speech), result
 
 
 def _count_events(summary: RunSummary, events: list[FeedbackEvent]) -> None:
@@ -305,19 +370,33 @@ def write_map(pipeline: Pipeline, path: Path) -> Path:
     return write_ply(pipeline.map.cloud(), path)
 
 
-def frames_of(source, pipeline: Pipeline) -> Iterable[RGBDFrame]:
-    """The source's frames; a folder's unreadable frame is reported and skipped instead of ending the run."""
+def frames_of(source, pipeline: Pipeline, realtime: bool = False) -> Iterable[RGBDFrame | tuple[RGBDFrame, float]]:
+    """The source's frames (with `realtime`, at its own clock: see sources.realtime); a file's unreadable frame is
+    reported and skipped instead of ending the run."""
     from t4t_ar.sources import LimitedSource
     from t4t_ar.sources.base import SourceError
+    from t4t_ar.sources.folder import FolderSource
+    from t4t_ar.sources.realtime import RealtimePlayback
+    from t4t_ar.sources.recording import RecordingSource
 
+    def skipped(index: int, error: SourceError) -> None:
+        pipeline.summary.skipped.append(f"frame {index}: {error}")
+        pipeline.warn(f"frame {index} skipped ({error})")
+
+    if realtime and source.frame_times() is not None:
+        playback = RealtimePlayback(source, on_unreadable=skipped)
+        pipeline.summary.realtime = True
+        try:
+            yield from playback
+        finally:
+            pipeline.summary.dropped = playback.dropped
+        return
     inner = source.source if isinstance(source, LimitedSource) else source
-    read = getattr(inner, "read", None)
-    if read is None or source.length is None:
-        yield from source
+    if not isinstance(inner, (FolderSource, RecordingSource)):
+        yield from source  # live cameras and synthetic scenes (rendered ahead on worker threads)
         return
     for index in range(source.length):
         try:
-            yield read(index)
+            yield source.read(index)
         except SourceError as error:
-            pipeline.summary.skipped.append(f"frame {index}: {error}")
-            pipeline.warn(f"frame {index} skipped ({error})")
+            skipped(index, error)

@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 import torch
 
-from t4t_ar.bench import sample_image
+from t4t_ar.bench import BACKENDS, sample_image
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.onnx import OnnxSegmenter
+from t4t_ar.perception.backends import offered_variants
 
 from cli_runner import SCRIPT, assert_user_error, t4t_ar
 
@@ -49,7 +50,10 @@ def test_the_default_run_is_the_demo_and_replaces_no_file(tmp_path):
         (["model", "info", "--variant", "huge"], ["unknown variant 'huge'", "tiny, small, medium"]),
         (["model", "info", "--heads", "glass"], ["unknown heads 'glass'", "dual, single"]),
         (["model", "info", "--size", "500"], ["--size 500", "multiple of 32"]),
-        (["bench", "--backend", "tensorrt"], ["unknown backend 'tensorrt'", "torch, onnxruntime, all"]),
+        (["bench", "--backend", "tensorrt"], ["unknown backend 'tensorrt'", "torch, onnxruntime, all", "torch-bf16"]),
+        (["bench", "--size", "320x250"], ["--size 320x250", "multiple of 32"]),
+        (["bench", "--size", "320x256x2"], ["--size 320x256x2", "expected WIDTHxHEIGHT or one side"]),
+        (["bench", "--size", "-512"], ["--size -512", "expected WIDTHxHEIGHT or one side"]),
         (["model", "export"], ["-o/--output"]),
     ],
 )
@@ -101,13 +105,23 @@ def test_export_with_weights_writes_a_matching_onnx_model(tmp_path):
     assert np.abs(got["general"] - expected["general"].numpy()).max() < 1e-3
 
 
-def test_bench_json_reports_each_backend_and_the_matmul_peak():
-    result = t4t_ar("bench", "--variant", "tiny", "--heads", "single", "--size", "128", "--backend", "all",
+def test_bench_json_reports_each_backend_the_best_and_the_matmul_peak():
+    result = t4t_ar("bench", "--variant", "tiny", "--heads", "single", "--size", "160x128", "--backend", "all",
                     "--threads", "1", "--runs", "3", "--warmup", "1", "--json")
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert report["matmul_peak_gflops_per_s"] > 1
-    for backend in ("torch", "onnxruntime"):
+    assert report["size"] == [128, 160]  # WxH: width 160, height 128
+    variants = offered_variants()
+    assert [name for name in BACKENDS if name in report] == list(variants)
+    best = report["best"]
+    assert best["variant"] in variants and report[best["variant"]]["precision"] == best["precision"]
+    assert best["median_ms"] == report[best["variant"]]["median_ms"]
+    assert min(report[best["variant"]]["agreement"].values()) >= 0.99
+    assert best["median_ms"] == min(report[name]["median_ms"] for name in variants
+                                    if min(report[name]["agreement"].values()) >= 0.99)
+    assert report["torch"]["agreement"] == {"transparent": 1.0}
+    for backend in variants:
         row = report[backend]
         assert row["runs"] == 3
         assert 0 < row["min_ms"] <= row["median_ms"] <= row["max_ms"]

@@ -19,7 +19,7 @@ from t4t_ar.record.events import decode_audio, decode_event
 from t4t_ar.sources.synthetic import SyntheticSource
 
 RERUN = SCRIPT.with_name("rerun")
-PIPELINE_TOPICS = {"/overlay", "/points", "/guidance", "/guidance/events", "/audio"}
+PIPELINE_TOPICS = {"/overlay", "/points", "/guidance", "/guidance/events", "/audio", "/segmentation/source"}
 
 
 def _messages(path, topic):
@@ -92,25 +92,47 @@ def test_the_overlay_and_points_show_the_glass_door(oracle_run):
 
 def test_the_summary_reports_the_time_of_every_stage(oracle_run):
     _, _, summary = oracle_run
-    assert set(summary["mean_ms"]) == {"segment", "analyse", "guide", "fuse", "overlay", "record"}
-    assert all(value > 0 for value in summary["mean_ms"].values())
+    assert set(summary["mean_ms"]) == {"segment", "reproject", "analyse", "guide", "fuse", "overlay", "record"}
+    assert summary["mean_ms"]["reproject"] == 0 and summary["reprojected"] == 0  # the oracle labels every frame
+    assert all(value > 0 for stage, value in summary["mean_ms"].items() if stage != "reproject")
     without_network = sum(value for stage, value in summary["mean_ms"].items() if stage != "segment")
     assert summary["per_frame_ms_without_network"] == pytest.approx(without_network, abs=0.01)
 
 
 def test_a_run_with_the_demo_weights_on_onnxruntime(tmp_path):
     out = tmp_path / "net.mcap"
-    result = t4t_ar("run", "synthetic:corridor-glass-door", "--frames", "8", "--segment-every", "2",
+    result = t4t_ar("run", "synthetic:corridor-glass-door", "--frames", "8", "--segment-every", "2", "--segmenter",
+                    "onnxruntime",
                     "-o", str(out), "--json")
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     assert "onnxruntime" in summary["segmenter"] and "demo weights trained on synthetic scenes" in summary["segmenter"]
-    assert summary["frames"] == 8 and summary["segmented"] == 4
-    truth = SyntheticSource("corridor-glass-door", frames=8).frame(6)
+    assert summary["frames"] == 8 and summary["segmented"] == 4 and summary["reprojected"] == 4
+    source = SyntheticSource("corridor-glass-door", frames=8)
     with RecordingReader(out) as reader:
-        predicted = reader.frame(6).labels["transparent"]
-    assert (predicted == truth.labels["transparent"]).mean() > 0.9
+        for index in (6, 7):  # the network's own labels, and the same reprojected into the next frame
+            predicted = reader.frame(index).labels["transparent"]
+            assert (predicted == source.frame(index).labels["transparent"]).mean() > 0.9
+    origins = [dict(message.items()) for _, message in _messages(out, "/segmentation/source")]
+    assert [origin["network_frame"] for origin in origins] == [0, 0, 2, 2, 4, 4, 6, 6]
+    assert [origin["reprojected"] for origin in origins] == [False, True] * 4
+    assert origins[7]["age_ns"] == source.frame(7).timestamp_ns - source.frame(6).timestamp_ns
     _rerun_check(out)
+
+
+def test_realtime_plays_a_recording_at_its_clock_and_drops_what_it_cannot_keep_up_with(oracle_run, tmp_path):
+    recorded, _, _ = oracle_run
+    out = tmp_path / "live.mcap"
+    result = t4t_ar("run", str(recorded), "--realtime", "--segmenter", "oracle", "-o", str(out), "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["realtime"] and summary["frames"] + summary["dropped"] == 60
+    assert summary["wall_s"] >= 59 / 30 - 0.05  # the recording's own two seconds, however fast the machine
+    assert summary["latency_ms"]["p95"] >= summary["latency_ms"]["median"] > 0
+    with RecordingReader(out) as reader:
+        assert len(reader) == summary["frames"]
+        times = reader.frame_times
+    assert times == sorted(set(times)) and set(times) <= set(RecordingReader(recorded).frame_times)
 
 
 def _rgb_only_folder(folder, frames=6, depth=False, fps=30.0):
@@ -198,7 +220,7 @@ def test_the_oracle_without_labels_is_one_line_and_leaves_no_file(tmp_path):
     (["run", "synthetic:moon-base"], ["unknown synthetic scene 'moon-base'", "corridor-glass-door"]),
     (["run", "synthetic:corridor-glass-door", "--weights", "missing.pt"], ["missing.pt: no such checkpoint"]),
     (["run", "synthetic:corridor-glass-door", "--palette", "no-such-palette"], ["no-such-palette"]),
-    (["run", "synthetic:corridor-glass-door", "--segment-every", "0"], ["--segment-every 0 must be at least 1"]),
+    (["run", "synthetic:corridor-glass-door", "--segment-every", "0"], ["--segment-every", "0 must be at least 1"]),
     (["run", "synthetic:corridor-glass-door", "-o", "out.txt"], ["out.txt: a recording's name must end in .mcap"]),
     (["run", "synthetic:corridor-glass-door", "--ply", "map.obj"], ["map.obj: the map's name must end in .ply"]),
 ])

@@ -1,8 +1,9 @@
-"""Segmenters: Trans4Trans on onnxruntime (default) or torch, and the oracle that returns a frame's own labels.
+"""Segmenters: Trans4Trans on onnxruntime or torch (fp32, or bf16 through autocast), the fastest of them on this
+machine (`auto`, perception/backends.py), and the oracle that returns a frame's own labels.
 
 Every segmenter returns, per head, the label map at the frame's resolution, the confidence (largest softmax
-probability) and the probabilities of the head's stuff classes. The network runs at its checkpoint's training
-size (the demo weights: 320x256); probabilities are computed there and resized bilinearly to the frame.
+probability) and the probabilities of the head's STUFF classes. The network runs at its checkpoint's training
+size (the demo weights: 320x256); segmentation.from_logits carries its output to the frame.
 The onnxruntime backend exports the checkpoint to ONNX once and keeps it in a cache folder
 ($XDG_CACHE_HOME/t4t-ar/onnx, else ~/.cache/t4t-ar/onnx), keyed by the checkpoint's contents and the size.
 """
@@ -16,15 +17,15 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.model.preprocess import model_input
-from t4t_ar.perception.segmentation import STUFF, HeadSegmentation, Segmentation
+from t4t_ar.perception.segmentation import STUFF, HeadSegmentation, Segmentation, from_logits
 
-BACKENDS = ("onnxruntime", "torch", "oracle")
+BACKENDS = ("auto", "onnxruntime", "torch", "torch-bf16", "oracle")
+PRECISIONS = ("fp32", "bf16")
 
 
 class SegmenterError(ValueError):
@@ -61,6 +62,7 @@ class OracleSegmenter(Segmenter):
     """The frame's ground-truth labels as a perfectly confident segmentation, to test guidance without a model."""
 
     name = "oracle"
+    instant = True  # costs nothing: the pipeline runs it on every frame rather than in a worker
     heads = tuple(HEAD_CLASSES)
     description = "oracle (the source's ground-truth labels)"
 
@@ -89,58 +91,48 @@ class NetworkSegmenter(Segmenter):
 
     def _segment(self, frame: RGBDFrame) -> dict[str, HeadSegmentation]:
         outputs = self.logits(model_input(frame.rgb, self.input_size))
-        return {head: _from_logits(head, logits, (frame.height, frame.width)) for head, logits in outputs.items()}
-
-
-def _from_logits(head: str, logits: np.ndarray, shape: tuple[int, int]) -> HeadSegmentation:
-    """Softmax at the network's size, then probabilities resized to the frame's; labels are their argmax."""
-    shifted = logits - logits.max(axis=0, keepdims=True)
-    probabilities = np.exp(shifted)
-    probabilities /= probabilities.sum(axis=0, keepdims=True)
-    height, width = shape
-    channels_last = np.ascontiguousarray(probabilities.transpose(1, 2, 0))
-    resized = cv2.resize(channels_last, (width, height), interpolation=cv2.INTER_LINEAR)
-    labels = resized.argmax(axis=2).astype(np.uint8)
-    confidence = resized.max(axis=2)
-    classes = HEAD_CLASSES[head]
-    stuff = {name: np.ascontiguousarray(resized[..., classes.index(name)]) for name in sorted(STUFF[head])}
-    return HeadSegmentation(labels, confidence, stuff)
+        return {head: from_logits(head, logits, (frame.height, frame.width)) for head, logits in outputs.items()}
 
 
 class TorchSegmenter(NetworkSegmenter):
-    """Trans4Trans in PyTorch, on the CPU."""
-
-    name = "torch"
+    """Trans4Trans in PyTorch, on the CPU, in fp32 or (`precision="bf16"`) in bfloat16 through autocast."""
 
     def __init__(self, weights: str | Path | None = None, threads: int | None = None,
-                 allow_untrained: bool = False) -> None:
+                 allow_untrained: bool = False, precision: str = "fp32", loaded: tuple | None = None) -> None:
         import torch
 
         from t4t_ar.model.weights import describe_weights, input_size, load_model, resolve_weights
 
+        if precision not in PRECISIONS:
+            raise SegmenterError(f"unknown precision {precision!r}; choose one of {', '.join(PRECISIONS)}")
         path = resolve_weights(weights)
-        self.model, meta = load_model(path)
+        self.model, meta = loaded or load_model(path)
         if meta.get("encoder_only"):
             refuse_untrained(path, "ImageNet encoder weights leave the decoder untrained", allow_untrained)
         if threads:
             torch.set_num_threads(threads)
-        super().__init__(tuple(self.model.head_names), input_size(meta), f"torch, {describe_weights(path, meta)}")
+        self.precision = precision
+        self.name = "torch" if precision == "fp32" else f"torch-{precision}"
+        super().__init__(tuple(self.model.head_names), input_size(meta),
+                         f"torch {precision}, {describe_weights(path, meta)}")
 
     def logits(self, image: np.ndarray) -> dict[str, np.ndarray]:
         import torch
 
-        with torch.inference_mode():
+        # autocast and inference mode are per thread: entered here, they hold in whichever thread segments
+        with torch.inference_mode(), torch.autocast("cpu", torch.bfloat16, enabled=self.precision == "bf16"):
             outputs = self.model(torch.from_numpy(image))
         return {head: value[0].float().numpy() for head, value in outputs.items()}
 
 
 class OnnxRuntimeSegmenter(NetworkSegmenter):
-    """Trans4Trans exported to ONNX (once, cached) and run by onnxruntime."""
+    """Trans4Trans exported to ONNX (once, cached) and run by onnxruntime in fp32."""
 
     name = "onnxruntime"
+    precision = "fp32"
 
     def __init__(self, weights: str | Path | None = None, threads: int | None = None,
-                 cache: Path | None = None, allow_untrained: bool = False) -> None:
+                 cache: Path | None = None, allow_untrained: bool = False, loaded: tuple | None = None) -> None:
         from t4t_ar.model.onnx import OnnxSegmenter
         from t4t_ar.model.weights import describe_weights, input_size, load_model, resolve_weights
 
@@ -148,7 +140,7 @@ class OnnxRuntimeSegmenter(NetworkSegmenter):
         if path.suffix.lower() == ".onnx":
             onnx_path, meta = path, {}
         else:
-            model, meta = load_model(path)
+            model, meta = loaded or load_model(path)
             if meta.get("encoder_only"):
                 refuse_untrained(path, "ImageNet encoder weights leave the decoder untrained", allow_untrained)
             onnx_path = onnx_cache_path(path, input_size(meta), cache)
@@ -158,7 +150,7 @@ class OnnxRuntimeSegmenter(NetworkSegmenter):
         if not self.session.trained:
             refuse_untrained(path, "an untrained network (exported with --weights random)", allow_untrained)
         super().__init__(self.session.head_names, self.session.input_size,
-                         f"onnxruntime, {describe_weights(path, meta)}")
+                         f"onnxruntime fp32, {describe_weights(path, meta)}")
 
     def logits(self, image: np.ndarray) -> dict[str, np.ndarray]:
         return {head: value[0] for head, value in self.session(image).items()}
@@ -185,14 +177,19 @@ def default_cache() -> Path:
     return Path(base) / "t4t-ar" / "onnx"
 
 
-def open_segmenter(backend: str = "onnxruntime", weights: str | Path | None = None,
-                   threads: int | None = None, allow_untrained: bool = False) -> Segmenter:
-    """The segmenter of `backend` ("onnxruntime", "torch" or "oracle") with `weights` (default: bundled);
-    weights known to be untrained are refused unless `allow_untrained`."""
+def open_segmenter(backend: str = "auto", weights: str | Path | None = None, threads: int | None = None,
+                   allow_untrained: bool = False, cache: Path | None = None, loaded: tuple | None = None) -> Segmenter:
+    """The segmenter of `backend` (one of BACKENDS; "auto": the fastest variant that agrees with fp32 on this machine,
+    measured once and kept in `cache`) with `weights` (default: bundled); weights known to be untrained are refused
+    unless `allow_untrained`. `loaded` is (model, metadata) of `weights` when the caller has loaded them already."""
     if backend == "oracle":
         return OracleSegmenter()
-    if backend == "torch":
-        return TorchSegmenter(weights, threads, allow_untrained)
+    if backend == "auto":
+        from t4t_ar.perception.backends import open_fastest
+
+        return open_fastest(weights, threads, allow_untrained, cache)
+    if backend in ("torch", "torch-bf16"):
+        return TorchSegmenter(weights, threads, allow_untrained, backend.partition("-")[2] or "fp32", loaded)
     if backend == "onnxruntime":
-        return OnnxRuntimeSegmenter(weights, threads, allow_untrained=allow_untrained)
+        return OnnxRuntimeSegmenter(weights, threads, cache, allow_untrained, loaded)
     raise SegmenterError(f"unknown segmenter {backend!r}; choose one of {', '.join(BACKENDS)}")

@@ -180,8 +180,9 @@ class SpeechQueue:
         self.speaker = speaker if speaker is not None and speaker.available else None
         if self.speaker is None:
             print(MISSING_ESPEAK_WARNING, file=sys.stderr)
-        self._todo: queue.Queue[FeedbackEvent | None] = queue.Queue()
+        self._todo: queue.Queue[tuple[FeedbackEvent, float] | None] = queue.Queue()
         self._done: list[tuple[FeedbackEvent, AudioClip]] = []
+        self._ready_after: list[tuple[FeedbackEvent, float]] = []
         self._error: BaseException | None = None
         self._lock = threading.Lock()
         self._synthesis_s = 0.0
@@ -195,11 +196,17 @@ class SpeechQueue:
         with self._lock:
             return self._synthesis_s
 
-    def submit(self, event: FeedbackEvent) -> None:
-        """Queues an event's audio; returns at once."""
+    def submit(self, event: FeedbackEvent, since_s: float | None = None) -> None:
+        """Queues an event's audio; returns at once. `since_s` (time.perf_counter) is when the frame that caused it
+        was captured, from which `ready_after_s` counts (default: now)."""
         if self._closed:
             raise RuntimeError("SpeechQueue.submit: the queue is closed")
-        self._todo.put(event)
+        self._todo.put((event, time.perf_counter() if since_s is None else since_s))
+
+    def ready_after_s(self) -> list[tuple[FeedbackEvent, float]]:
+        """Each clip synthesised so far, with the seconds from its `since_s` until it was ready, in order."""
+        with self._lock:
+            return list(self._ready_after)
 
     def ready(self) -> list[tuple[FeedbackEvent, AudioClip]]:
         """The clips finished since the last call, without waiting; speech events without espeak-ng give none.
@@ -233,14 +240,14 @@ class SpeechQueue:
         self.close()
 
     def _work(self) -> None:
-        while (event := self._todo.get()) is not None:
+        while (item := self._todo.get()) is not None:
             try:
-                self._synthesise(event)
+                self._synthesise(*item)
             finally:
                 self._todo.task_done()
         self._todo.task_done()
 
-    def _synthesise(self, event: FeedbackEvent) -> None:
+    def _synthesise(self, event: FeedbackEvent, since_s: float) -> None:
         start = time.perf_counter()
         try:
             clip = self._clip(event)
@@ -249,9 +256,11 @@ class SpeechQueue:
                 self._error = error
             return
         with self._lock:
-            self._synthesis_s += time.perf_counter() - start
+            now = time.perf_counter()
+            self._synthesis_s += now - start
             if clip is not None:
                 self._done.append((event, clip))
+                self._ready_after.append((event, now - since_s))
 
     def _clip(self, event: FeedbackEvent) -> AudioClip | None:
         if event.kind == SPEECH:

@@ -11,6 +11,7 @@ from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from google.protobuf.message import Message
+from google.protobuf.struct_pb2 import Struct
 from google.protobuf.timestamp_pb2 import Timestamp
 
 from t4t_ar.frames import CameraIntrinsics, FrameError, Pose, RGBDFrame
@@ -48,6 +49,14 @@ def encode_rgb(rgb: np.ndarray, stamp: Timestamp) -> CompressedImage:
 def encode_overlay(image: np.ndarray, timestamp_ns: int) -> CompressedImage:
     """The overlay shown to the wearer (RGB uint8) as a JPEG CompressedImage at `timestamp_ns`."""
     return encode_rgb(image, timestamp(timestamp_ns))
+
+
+def encode_labels_source(network_frame: int, frames_behind: int, age_ns: int, reprojected: bool) -> Struct:
+    """Where a frame's labels came from, for LABELS_SOURCE_TOPIC (numbers small enough for a Struct's doubles)."""
+    fields = Struct()
+    fields.update({"network_frame": network_frame, "frames_behind": frames_behind, "age_ns": age_ns,
+                   "reprojected": reprojected})
+    return fields
 
 
 def encode_depth(depth: np.ndarray, stamp: Timestamp) -> RawImage:

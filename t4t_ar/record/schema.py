@@ -50,6 +50,7 @@ POINTS_TOPIC = "/points"
 GUIDANCE_TOPIC = "/guidance"
 GUIDANCE_EVENTS_TOPIC = "/guidance/events"
 AUDIO_TOPIC = "/audio"
+LABELS_SOURCE_TOPIC = "/segmentation/source"
 
 RGB_FORMAT = "jpeg"
 JPEG_QUALITY = 90
@@ -108,6 +109,10 @@ PIPELINE_TOPICS: tuple[Topic, ...] = (
           "subject, bearing_deg (+ right), distance_m, priority (3 obstacle, 2 glass ahead, 1 announcement); "
           "the event's time is the log time", "no archetype: a google.protobuf.Struct:message column (JSON text)",
           "record.events.encode_event"),
+    Topic(LABELS_SOURCE_TOPIC, Struct, "where the frame's /labels/* came from: network_frame (the run's index of the "
+          "frame the network ran on), frames_behind and age_ns (how much older that frame is; 0 when fresh) and "
+          "reprojected (true when the labels were reprojected into this frame)",
+          "no archetype: a google.protobuf.Struct:message column (JSON text)", "record.codec.encode_labels_source"),
     Topic(AUDIO_TOPIC, RawAudio, "the speech (espeak-ng) and earcons (for vibrations) played to the user, "
           "pcm-s16 little-endian, stereo panned by the event's bearing; logged with the frame during which it "
           "was ready", "no archetype: a raw foxglove.RawAudio:message column", "record.events.encode_audio"),

@@ -1,15 +1,21 @@
-"""Segmenters on real frames: the oracle, and the bundled demo weights on torch and onnxruntime."""
+"""Segmenters on real frames: the oracle, the bundled demo weights on torch (fp32, bf16) and onnxruntime, auto's
+choice kept and measured again, and the post-processing against resizing every class's probability."""
 
 from __future__ import annotations
 
 import dataclasses
+import json
 
+import cv2
 import numpy as np
 import pytest
 
 from t4t_ar.classes import HEAD_CLASSES
 from t4t_ar.model import weights
+from t4t_ar.model.preprocess import model_input
 from t4t_ar.model.weights import NoWeightsError
+from t4t_ar.perception.backends import choice_path, offered_variants
+from t4t_ar.perception.segmentation import STUFF, from_logits
 from t4t_ar.perception.segmenter import (
     OnnxRuntimeSegmenter, OracleSegmenter, SegmenterError, TorchSegmenter, onnx_cache_path, open_segmenter,
 )
@@ -27,8 +33,20 @@ def torch_segmenter():
 
 
 @pytest.fixture(scope="module")
-def onnx_segmenter(tmp_path_factory):
-    return OnnxRuntimeSegmenter(cache=tmp_path_factory.mktemp("onnx-cache"))
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("onnx-cache")
+
+
+@pytest.fixture(scope="module")
+def onnx_segmenter(cache):
+    return OnnxRuntimeSegmenter(cache=cache)
+
+
+@pytest.fixture(scope="module")
+def camera_frames():
+    """Held-out frames at the RealSense's 640x480, three scenes."""
+    return [SyntheticSource(scene, frames=30, seed=1_000_000 + index).frame(15)
+            for index, scene in enumerate(("corridor-glass-door", "office-windows", "kitchen-glassware"))]
 
 
 def test_the_oracle_returns_the_frames_own_labels(frame):
@@ -38,7 +56,8 @@ def test_the_oracle_returns_the_frames_own_labels(frame):
         assert (result.heads[head].confidence == 1).all()
     door = result.heads["transparent"].stuff["glass door"]
     assert np.array_equal(door > 0.5, frame.labels["transparent"] == HEAD_CLASSES["transparent"].index("glass door"))
-    assert set(result.heads["general"].stuff) == {"floor", "wall", "ceiling"}
+    assert set(result.heads["transparent"].stuff) == {"window", "glass door", "glass wall"}
+    assert not result.heads["general"].stuff
 
 
 def test_the_oracle_needs_labels(frame):
@@ -92,5 +111,69 @@ def test_without_weights_the_message_names_both_ways_out(monkeypatch, tmp_path):
 
 
 def test_an_unknown_backend_lists_the_known_ones():
-    with pytest.raises(SegmenterError, match="onnxruntime, torch, oracle"):
+    with pytest.raises(SegmenterError, match="auto, onnxruntime, torch, torch-bf16, oracle"):
         open_segmenter("tensorrt")
+
+
+def _resizing_every_probability(head: str, logits: np.ndarray, shape: tuple[int, int]):
+    """The old post-processing: all classes' softmax resized bilinearly to the frame, then argmax and max."""
+    probabilities = np.exp(logits - logits.max(axis=0))
+    probabilities /= probabilities.sum(axis=0)
+    resized = cv2.resize(np.ascontiguousarray(probabilities.transpose(1, 2, 0)), shape[::-1],
+                         interpolation=cv2.INTER_LINEAR)
+    return resized.argmax(axis=2), resized.max(axis=2), resized
+
+
+def test_the_labels_at_the_frames_size_are_those_of_resizing_every_probability(camera_frames, torch_segmenter):
+    for frame in camera_frames:
+        outputs = torch_segmenter.logits(model_input(frame.rgb, torch_segmenter.input_size))
+        for head, logits in outputs.items():
+            ours = from_logits(head, logits, (480, 640))
+            labels, confidence, resized = _resizing_every_probability(head, logits, (480, 640))
+            assert ours.labels.shape == (480, 640) and ours.labels.dtype == np.uint8
+            assert ours.confidence.dtype == np.float32 and ours.labels.flags.c_contiguous
+            assert (ours.labels == labels).mean() >= 0.999  # measured: 100% but for ties, both heads, 3 scenes
+            assert np.abs(ours.confidence - confidence).max() < 1e-4
+            assert set(ours.stuff) == STUFF[head]
+            for name, probability in ours.stuff.items():
+                assert np.abs(probability - resized[..., HEAD_CLASSES[head].index(name)]).max() < 1e-4
+
+
+def test_labels_are_exact_at_the_networks_own_size_and_when_shrinking(frame, torch_segmenter):
+    logits = torch_segmenter.logits(model_input(frame.rgb, torch_segmenter.input_size))["general"]
+    for shape in ((256, 320), (240, 320), (97, 131)):
+        labels, confidence, _ = _resizing_every_probability("general", logits, shape)
+        ours = from_logits("general", logits, shape)
+        assert (ours.labels == labels).mean() >= 0.999 and np.abs(ours.confidence - confidence).max() < 1e-4
+
+
+def test_bf16_says_so_and_agrees_with_fp32(frame, torch_segmenter):
+    bf16 = open_segmenter("torch-bf16")
+    assert bf16.name == "torch-bf16" and bf16.description.startswith("torch bf16, ")
+    assert torch_segmenter.description.startswith("torch fp32, ")
+    image = model_input(frame.rgb, bf16.input_size)
+    ours, reference = bf16.logits(image), torch_segmenter.logits(image)
+    for head in reference:
+        assert ours[head].dtype == np.float32
+        assert (ours[head].argmax(0) == reference[head].argmax(0)).mean() >= 0.99
+
+
+def test_auto_measures_once_keeps_its_choice_and_measures_again_on_another_machine(cache, onnx_segmenter, capsys):
+    first = open_segmenter("auto", threads=2, cache=cache)
+    assert "choosing the fastest backend for this machine once" in capsys.readouterr().err
+    record_path = choice_path(weights.DEMO_WEIGHTS, (256, 320), cache)
+    record = json.loads(record_path.read_text())
+    assert record["chosen"] == first.name in offered_variants() and set(record["trials"]) == set(offered_variants())
+    assert f"{record['trials'][first.name]['backend']} {record['trials'][first.name]['precision']} (auto), " in (
+        first.description)
+    assert record["key"]["threads"] == 2 and record["key"]["size"] == [256, 320]
+
+    again = open_segmenter("auto", threads=2, cache=cache)
+    assert capsys.readouterr().err == ""
+    assert again.name == first.name and again.description == first.description
+
+    record["key"]["cpu"] = "another CPU"
+    record_path.write_text(json.dumps(record))
+    open_segmenter("auto", threads=2, cache=cache)
+    assert "choosing the fastest backend" in capsys.readouterr().err
+    assert json.loads(record_path.read_text())["key"]["cpu"] != "another CPU"
