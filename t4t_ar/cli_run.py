@@ -252,6 +252,8 @@ def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Pa
              "reprojected labels"]
     if summary.skipped:
         lines.append(f"  skipped     {len(summary.skipped)} frames (first: {summary.skipped[0]})")
+    times = ", ".join(f"{stage} {summary.mean_ms(stage):.1f}" for stage in STAGES)
+    lines.append(f"  ms a frame  {times}; all but the network {summary.per_frame_ms():.1f}")
     figures = summary.as_dict()
     if summary.realtime:
         lines.append(f"  real time   {summary.dropped} frames dropped to keep up; the network ran "
@@ -263,8 +265,6 @@ def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Pa
     if summary.warning_audio_s:
         lines.append(f"  warnings    glass warning audio ready {1000 * max(summary.warning_audio_s):.0f} ms after "
                      "its frame at most")
-    times = ", ".join(f"{stage} {summary.mean_ms(stage):.1f}" for stage in STAGES)
-    lines.append(f"  ms a frame  {times}; all but the network {summary.per_frame_ms():.1f}")
     spoken, vibrations = summary.events.get("speech", 0), summary.events.get("vibration", 0)
     lines.append(f"  guidance    {spoken} spoken, {vibrations} vibrations; {summary.audio_clips} audio clips")
     for text in summary.spoken[:8]:

@@ -79,3 +79,20 @@ def test_the_oracle_runs_on_every_frame_whatever_is_asked(turning_frames):
         labels = feed.labels(frame, index, frame.pose.world_from_camera)
         assert not labels.reprojected and labels.source_index == index
     feed.close()
+
+
+def test_guidance_on_labels_older_than_a_second_says_so():
+    from t4t_ar.pipeline import Pipeline, PipelineOptions
+    from t4t_ar.render.overlay import OverlayRenderer
+    from t4t_ar.render.palette import load_palette
+
+    said = []
+    pipeline = Pipeline(_NetworkLikeOracle(), OverlayRenderer(load_palette("high-contrast")),
+                        options=PipelineOptions(segment_every=40), warn=said.append)
+    source = SyntheticSource("corridor-glass-door", frames=33, width=160, height=120, sensor=False)
+    for index, frame in enumerate(source):
+        pipeline.process(frame, index)
+        assert bool(said) == (index >= 31)  # 31 frames at 30 fps: the labels are 1.03 s old
+    pipeline.close()
+    assert said == ["the network fell 1.0 s behind the frames: labels were reprojected from older frames"]
+    assert pipeline.summary.warnings == said
