@@ -59,7 +59,7 @@ class LabelFeed:
         if every is not None and every < 1:
             raise ValueError(f"the network must run at least every frame, got every {every}")
         self.segmenter = segmenter
-        self.every = 1 if getattr(segmenter, "instant", False) else every
+        self.every = 1 if segmenter.instant else every
         self.segmented = self.reprojected = 0
         self.network_seconds = self.reproject_seconds = 0.0
         self._latest: NetworkResult | None = None

@@ -47,6 +47,8 @@ class Segmenter(ABC):
     name: str
     heads: tuple[str, ...]
     description: str
+    instant: bool = False
+    """True for a segmenter that costs nothing (the oracle): the pipeline runs it on every frame, not in a worker."""
 
     def segment(self, frame: RGBDFrame) -> Segmentation:
         """Every head's labels, confidence and stuff probabilities for one frame."""
@@ -62,7 +64,7 @@ class OracleSegmenter(Segmenter):
     """The frame's ground-truth labels as a perfectly confident segmentation, to test guidance without a model."""
 
     name = "oracle"
-    instant = True  # costs nothing: the pipeline runs it on every frame rather than in a worker
+    instant = True
     heads = tuple(HEAD_CLASSES)
     description = "oracle (the source's ground-truth labels)"
 
