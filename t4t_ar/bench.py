@@ -24,8 +24,9 @@ from tqdm import tqdm
 from t4t_ar.model.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from t4t_ar.model.complexity import full_flops
 from t4t_ar.model.trans4trans import Trans4Trans
+from t4t_ar.perception.backends import VARIANTS
 
-BACKENDS: tuple[str, ...] = ("torch", "onnxruntime", "torch-bf16")
+BACKENDS: tuple[str, ...] = tuple(VARIANTS)
 """Every variant a bench can time; `all` times those offered on this CPU (perception.backends.offered_variants)."""
 
 
