@@ -174,11 +174,19 @@ def _check_bindable(host: str) -> None:
 
 
 def page_url(server: viser.ViserServer, token: str | None) -> str:
-    """The address to open, with its token."""
+    """The address to open, with its token: served on every interface, the machine's own name (0.0.0.0 is no
+    address a browser can open)."""
+    import socket
+
     from t4t_ar.viewer.access import TOKEN_PARAMETER, is_loopback
 
     host = server.get_host()
-    shown = "localhost" if is_loopback(host) else f"[{host}]" if ":" in host else host
+    if is_loopback(host):
+        shown = "localhost"
+    elif host in ("0.0.0.0", "::", ""):
+        shown = socket.gethostname().lower()
+    else:
+        shown = f"[{host}]" if ":" in host else host
     return f"http://{shown}:{server.get_port()}/" + (f"?{TOKEN_PARAMETER}={token}" if token else "")
 
 

@@ -41,6 +41,8 @@ def test_serving_beyond_this_machine_is_said_plainly(run_recording, free_port):
     path, _ = run_recording
     with viewer_process("view", str(path), "--host", "0.0.0.0", "--port", str(free_port)) as viewer:
         assert _listening_addresses(free_port) == {"0.0.0.0"}
+        assert "0.0.0.0" not in viewer.url  # the printed address is one a browser can open
+        assert urllib.request.urlopen(viewer.url, timeout=10).status == 200
     warning = viewer.stderr.splitlines()[0]
     assert "serving on 0.0.0.0: anyone who can reach this machine and has the address with its token can watch" \
         in warning
