@@ -129,7 +129,7 @@ def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: 
 
     loader = TimelineLoader(reader.path, timeline, map_from_frame).start()
     viewer = Viewer(server, feed, timeline, palette, palette_dir, title=reader.path.name, notes=notes,
-                    **view_options)
+                    has_guidance=reader.info().has_guidance, **view_options)
     viewer.seek(start)
     return viewer, loader
 

@@ -137,8 +137,10 @@ class Viewer:
 
     def __init__(self, server: viser.ViserServer, feed: FrameFeed, timeline: Timeline, palette: Palette,
                  palette_dir: Path, title: str, notes: list[str] | None = None, live: bool = False,
-                 wearer: bool = False, display: str | None = None, can_save: bool = True) -> None:
+                 wearer: bool = False, display: str | None = None, can_save: bool = True,
+                 has_guidance: bool = True) -> None:
         self.server, self.feed, self.timeline, self.live = server, feed, timeline, live
+        self.has_guidance = has_guidance
         self.position = 0
         self.drawn: FrameScene | None = None
         self.frames_drawn = 0
@@ -182,10 +184,10 @@ class Viewer:
     def seek(self, index: int) -> None:
         """Moves playback to frame `index` (through the slider, so the page shows it too)."""
         index = int(np.clip(index, 0, max(len(self.feed) - 1, 0)))
-        if self.slider.value == index:
+        if self.slider.value == index + 1:  # the slider numbers frames from 1, as the status line does
             self.request(index)
         else:
-            self.slider.value = index
+            self.slider.value = index + 1
 
     def on_drawn(self, callback: Callable[[FrameScene], None]) -> None:
         """Calls `callback` after each frame is drawn (for tests and benchmarks)."""
@@ -209,12 +211,13 @@ class Viewer:
             self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
             self.play.on_click(lambda _: self.toggle_play())
             self.speed = Checked(gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="1×"), one_of(SPEEDS))
-            self.slider = Checked(gui.add_slider("Frame", 0, max(count - 1, 1), 1, 0, disabled=count < 2),
-                                  number_in(0, max(count - 1, 1), integer=True),
-                                  lambda _: self.request(int(self.slider.value)))
+            self.slider = Checked(gui.add_slider("Frame", 1, max(count, 2), 1, 1, disabled=count < 2),
+                                  number_in(1, max(count, 2), integer=True),
+                                  lambda _: self.request(int(self.slider.value) - 1))
             steps = gui.add_button_group("Step", ("◀ frame", "frame ▶"))
             steps.on_click(lambda event: self.seek(self.position + (1 if event.target.value == "frame ▶" else -1)))
-            events = gui.add_dropdown("Guidance events", ("(none yet)",), hint="jump to an event")
+            waiting = "(none yet)" if self.has_guidance else "(no guidance in this recording)"
+            events = gui.add_dropdown("Guidance events", (waiting,), hint="jump to an event")
             # Only a choice made on the page jumps: the options change as events load, which changes the value too.
             self.events = Checked(events, one_of(lambda: events.options),
                                   lambda event: self._jump_to_event() if event.client is not None else None)
@@ -309,7 +312,7 @@ class Viewer:
         options = self._event_options()
         if options and tuple(self.events.handle.options) != options:
             self.events.handle.options = options
-            self.slider.handle.marks = tuple(frame for frame, _ in self.timeline.events())
+            self.slider.handle.marks = tuple(frame + 1 for frame, _ in self.timeline.events())
 
     def _jump_to_event(self) -> None:
         for frame, event in self.timeline.events():

@@ -40,6 +40,7 @@ def test_a_raw_recording_is_mapped_from_its_depth(raw_recording, opened):
     assert view.loader.done.wait(60) and view.loader.error is None
     assert len(view.viewer.timeline.map_cloud()) > 100
     assert view.viewer.timeline.events() == []
+    assert view.viewer.events.handle.options == ("(no guidance in this recording)",)  # not "(none yet)"
 
 
 def test_seeking_draws_that_frame_with_the_camera_at_its_pose(run_recording, opened):
@@ -50,6 +51,17 @@ def test_seeking_draws_that_frame_with_the_camera_at_its_pose(run_recording, ope
     np.testing.assert_allclose(view.viewer.frustum.position, pose[:3, 3], atol=1e-5)
     assert "Frame 21 of 30" in view.viewer.status.content
     assert scene.analysis is not None and any(s.name == "glass door" for s in scene.analysis.glass)
+
+
+def test_the_frame_slider_counts_as_the_status_line_does(run_recording, opened):
+    path, _ = run_recording
+    view = opened(path)
+    slider = view.viewer.slider.handle
+    assert (slider.min, slider.max) == (1, 30)
+    view.draw(lambda: view.viewer.seek(0), index=0)
+    assert slider.value == 1 and "Frame 1 of 30" in view.viewer.status.content
+    view.draw(lambda: setattr(view.viewer.slider, "value", 30), index=29)  # as the page moves it to its end
+    assert "Frame 30 of 30" in view.viewer.status.content
 
 
 def test_a_palette_edit_recolours_the_view_and_a_cvd_preview_is_applied(run_recording, opened):
