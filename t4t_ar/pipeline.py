@@ -171,6 +171,8 @@ class Pipeline:
         self._count_labels(labels, frame)
         with timer("analyse"):
             analysis = self.analyser.analyse(frame, labels.segmentation, world_from_camera)
+        if not labels.reprojected:
+            self.feed.keep_depth(index, analysis.depth)
         if not analysis.has_depth:
             self._warn_once("depth", "frames without depth: guidance gives no obstacle distances and glass is not "
                             "filled")

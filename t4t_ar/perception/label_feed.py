@@ -10,6 +10,7 @@ time. Segmenters that cost nothing (the oracle) run on every frame.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
@@ -72,13 +73,20 @@ class LabelFeed:
         network if it is free."""
         if self._worker is None:
             if self._latest is None or index % self.every == 0:
-                self._take(self._segment(frame, index, world_from_camera, solid=self.every > 1))
+                self._take(self._segment(frame, index, world_from_camera, solid=False))
         else:
             self._collect(wait=self._latest is None and self._pending is not None)
             if self._pending is None:
                 self._pending = self._worker.submit(self._segment, frame, index, world_from_camera, True)
                 self._collect(wait=self._latest is None)
         return self._for(frame, index, world_from_camera)
+
+    def keep_depth(self, index: int, depth: np.ndarray | None) -> None:
+        """The solid depth of frame `index` as the caller's analysis found it with the network's own labels, so
+        that reprojecting from that frame need not analyse it again."""
+        latest = self._latest
+        if latest is not None and latest.index == index and latest.depth is None:
+            self._latest = dataclasses.replace(latest, depth=depth)
 
     def close(self) -> None:
         """Stops the worker (after the frame it is on)."""
@@ -107,6 +115,9 @@ class LabelFeed:
         if latest.index == index:
             return FrameLabels(latest.segmentation, index, source.timestamp_ns, reprojected=False)
         start = time.perf_counter()
+        if latest.depth is None and latest.frame.depth.any():  # frames segmented in place; keep_depth not called
+            latest = self._latest = dataclasses.replace(latest, depth=self._analyser.analyse(
+                source, latest.segmentation, latest.world_from_camera).depth)
         segmentation = reproject(latest.segmentation, latest.depth, source.intrinsics, latest.world_from_camera,
                                  frame.intrinsics, world_from_camera)
         self.reprojected += 1
