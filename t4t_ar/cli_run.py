@@ -186,7 +186,8 @@ class LiveView:
         self.server = self.page.server
         self.feed = LiveFeed(Timeline())
         self.viewer = Viewer(self.server, self.feed, self.feed.timeline, palette, self.palette_dir,
-                             title=f"live: {what}", live=True, can_save=self.page.can_save)
+                             title=f"live: {what}", live=True, can_save=self.page.can_save,
+                             text_size=self.page.text_size)
         print(f"watching the run live at {self.page.url}", file=sys.stderr, flush=True)
 
     def show(self, result) -> None:

@@ -37,7 +37,7 @@ def add_view_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def add_server_options(parser: argparse.ArgumentParser) -> None:
-    """--host, --port, --palettes, --no-token and --allow-save, shared by view and run --view."""
+    """--host, --port, --palettes, --no-token, --allow-save and --text-size, shared by view and run --view."""
     parser.add_argument("--host", default=LOOPBACK,
                         help=f"address to serve on (default: {LOOPBACK}, this machine only)")
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port (default: {DEFAULT_PORT}; the next "
@@ -48,15 +48,19 @@ def add_server_options(parser: argparse.ArgumentParser) -> None:
                         help="serve without the token in the address (kiosk use; this machine only)")
     parser.add_argument("--allow-save", action="store_true",
                         help="let visitors save palettes when serving beyond this machine (off there by default)")
+    parser.add_argument("--text-size", choices=("normal", "large", "x-large"), default="normal",
+                        help="the page's text and controls: normal, large (1.5x) or x-large (2x); also on the page")
 
 
 @dataclass(frozen=True)
 class ServedPage:
-    """A started viewer server, the address to open (its token included) and whether its page may save palettes."""
+    """A started viewer server, the address to open (its token included), whether its page may save palettes and
+    the text size it starts with."""
 
     server: viser.ViserServer
     url: str
     can_save: bool
+    text_size: str = "normal"
 
 
 def serve_page(args: argparse.Namespace) -> ServedPage:
@@ -77,7 +81,7 @@ def serve_page(args: argparse.Namespace) -> ServedPage:
         print(f"t4t-ar: warning: serving on {terminal_safe(args.host)}: anyone who can reach this machine and has "
               f"the address with its token can watch the recording, its camera pictures included; {visitors}",
               file=sys.stderr)
-    return ServedPage(server, page_url(server, token), can_save)
+    return ServedPage(server, page_url(server, token), can_save, args.text_size)
 
 
 def cmd_view(args: argparse.Namespace) -> None:
@@ -96,7 +100,7 @@ def serve_recording(page: ServedPage, reader: RecordingReader, palette: Palette,
                     notes: list[str], **view_options: object) -> None:
     """Serves a recording in the viewer until Ctrl-C, then stops the viewer's threads."""
     viewer, loader = open_recording(page.server, reader, palette, palette_dir, notes, can_save=page.can_save,
-                                    **view_options)
+                                    text_size=page.text_size, **view_options)
     try:
         serve(page, f"{terminal_safe(reader.path.name)}: {len(reader)} frames")
     finally:  # the viewer's threads first: a frame drawn after the server stopped makes viser warn

@@ -1,8 +1,9 @@
 """Text from files and clients made safe to show: on a terminal (control characters shown visibly) and in the
-viewer's markdown (no markup, no HTML)."""
+viewer's markdown and HTML (no markup)."""
 
 from __future__ import annotations
 
+import html
 import re
 import unicodedata
 
@@ -42,3 +43,9 @@ def markdown_safe(text: object, limit: int = MAX_SHOWN_CHARS) -> str:
     # an HTML block is recognised before backslash escapes are applied.
     escaped = _MARKDOWN_SPECIAL.sub(r"\\\1", plain)
     return escaped.replace("\\<", "&lt;").replace("\\>", "&gt;")
+
+
+def html_safe(text: object, limit: int = MAX_SHOWN_CHARS) -> str:
+    """`text` as literal characters in HTML, quotes included (safe in an attribute too): control characters
+    shown, at most `limit` characters."""
+    return html.escape(terminal_safe(shortened(text, limit)), quote=True)

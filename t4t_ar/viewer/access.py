@@ -24,6 +24,8 @@ from urllib.parse import parse_qs, urlsplit
 from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
 
+from t4t_ar.viewer.page_assets import with_page_assets
+
 MAX_CLIENT_MESSAGE_BYTES = 1024 * 1024
 """A message from a browser larger than this closes its connection (viser's own limit is 50 MB)."""
 TOKEN_PARAMETER = "token"
@@ -125,7 +127,8 @@ class PageAccess:
 
 @contextlib.contextmanager
 def guarded_websockets(access: PageAccess) -> Iterator[None]:
-    """While open, servers started by viser check every request with `access` first (and take small messages).
+    """While open, servers started by viser check every request with `access` first (and take small messages),
+    and serve the page with t4t-ar's stylesheet and script (viewer/page_assets.py).
 
     viser builds its websockets server inside its own thread and offers no hook for the handshake, so the one
     call that creates it is wrapped while a ViserServer is being constructed (it has bound its port on return).
@@ -136,7 +139,8 @@ def guarded_websockets(access: PageAccess) -> Iterator[None]:
 
     def serve(handler, *args, process_request=None, **kwargs):
         kwargs["max_size"] = MAX_CLIENT_MESSAGE_BYTES
-        return original(handler, *args, process_request=access.guard(process_request), **kwargs)
+        return original(handler, *args, process_request=access.guard(with_page_assets(process_request)),
+                        **kwargs)
 
     with _serve_lock:
         websockets_server.serve = serve
