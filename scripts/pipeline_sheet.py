@@ -1,5 +1,6 @@
 """Draws docs/pipeline-demo.png from a `t4t-ar run` recording: overlays at the moments guidance spoke, and the
-world map from above with the walk and where each sentence was said.
+world map from above with the walk and where each sentence was said (labels placed by `place_labels`, so that
+none covers another, the walk or its points; drawing fails if any two overlap).
 
 Usage: .venv/bin/python scripts/pipeline_sheet.py RECORDING.mcap MAP.ply [-o docs/pipeline-demo.png]
 """
@@ -7,7 +8,10 @@ Usage: .venv/bin/python scripts/pipeline_sheet.py RECORDING.mcap MAP.ply [-o doc
 from __future__ import annotations
 
 import argparse
+import itertools
+import math
 import textwrap
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -15,14 +19,23 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.transforms import Bbox  # noqa: E402
 import numpy as np  # noqa: E402
 
 from t4t_ar.perception.fusion import read_ply  # noqa: E402
+from t4t_ar.perception.guidance import FeedbackEvent  # noqa: E402
 from t4t_ar.record import RecordingReader  # noqa: E402
 from t4t_ar.record.events import decode_event  # noqa: E402
 from t4t_ar.record.schema import GUIDANCE_EVENTS_TOPIC, OVERLAY_TOPIC  # noqa: E402
+from t4t_ar.render.label_layout import Box, LabelRequest, PlacedLabel, boxes_overlap, place_labels  # noqa: E402
 
 PANELS = 4
+DPI = 90
+LABEL_STYLE = {"fontsize": 8, "color": "crimson"}
+LABEL_PAD_PX = 3
+"""White margin around a label's text, which keeps it legible over the voxels."""
+CLEAR_OF_POINT_PX = 9
+CLEAR_OF_WALK_PX = 3
 
 
 def main() -> None:
@@ -37,7 +50,7 @@ def main() -> None:
         positions = np.array([reader.frame(k).pose.translation for k in range(len(reader))])
     spoken = [event for event in events if event.kind == "speech"]
     chosen = [spoken[int(i)] for i in np.linspace(0, len(spoken) - 1, min(PANELS, len(spoken)))]
-    figure = plt.figure(figsize=(16, 7.5))
+    figure = plt.figure(figsize=(16, 7.5), dpi=DPI)
     for column, event in enumerate(chosen):
         axis = figure.add_subplot(2, PANELS, column + 1)
         picture = cv2.imdecode(np.frombuffer(overlays[event.timestamp_ns].data, np.uint8), cv2.IMREAD_COLOR)
@@ -52,21 +65,104 @@ def main() -> None:
     axis.scatter(world.points[keep, across], world.points[keep, up], c=world.colours[keep] / 255.0, s=1, marker="s")
     axis.plot(positions[:, across], positions[:, up], color="black", linewidth=2)
     times = sorted(overlays)
-    for number, event in enumerate(spoken):
+    said_at = []
+    for event in spoken:
         index = min(len(positions) - 1, int(np.searchsorted(times, event.timestamp_ns)))
-        x, y = positions[index][across], positions[index][up]
-        axis.plot(x, y, "o", color="crimson")
-        axis.annotate(event.text, (x, y), xytext=(0, 14 + 14 * (number % 4)), textcoords="offset points",
-                      fontsize=8, color="crimson", rotation=20)
+        said_at.append((positions[index][across], positions[index][up]))
+        axis.plot(*said_at[-1], "o", color="crimson")
     axis.set_aspect("equal")
     axis.set_xlabel("xy"[across] + " (m)")
     axis.set_ylabel("xy"[up] + " (m)")
     axis.set_title("World map from above (voxels in palette colours, glass made solid), the walk, and where "
                    "each sentence was spoken", fontsize=11)
     figure.tight_layout()
+    walk = [(position[across], position[up]) for position in positions]
+    drawn = annotate_sentences(figure, axis, spoken, said_at, walk)
+    check_apart(figure, axis, drawn)
     Path(args.output).parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(args.output, dpi=90)
+    figure.savefig(args.output, dpi=DPI)
     print(f"wrote {args.output}")
+
+
+def annotate_sentences(figure: plt.Figure, axis: plt.Axes, spoken: list[FeedbackEvent],
+                       said_at: list[tuple[float, float]], walk: list[tuple[float, float]]) -> list[plt.Text]:
+    """Each sentence near where it was said, with a leader line to it: clear of the walk and of one another."""
+    if not spoken:
+        return []
+    figure.canvas.draw()  # fixes the layout and the equal aspect, so that data maps to its final pixels
+    renderer = figure.canvas.get_renderer()
+    frame = axis.get_window_extent(renderer)
+
+    @lru_cache
+    def measure(lines: tuple[str, ...]) -> tuple[int, int]:
+        probe = figure.text(0, 0, "\n".join(lines), **LABEL_STYLE)
+        extent = probe.get_window_extent(renderer)
+        probe.remove()
+        return math.ceil(extent.width) + 2 * LABEL_PAD_PX, math.ceil(extent.height) + 2 * LABEL_PAD_PX
+
+    points = [_pixel(axis, frame, point) for point in said_at]
+    keep_clear = [_square(_pixel(axis, frame, point), CLEAR_OF_WALK_PX) for point in walk]
+    keep_clear += [_square(point, CLEAR_OF_POINT_PX) for point in points]
+    most = max(event.priority for event in spoken)
+    requests = [LabelRequest(event.text, point, most - event.priority,
+                             math.inf if event.distance_m is None else event.distance_m)
+                for event, point in zip(spoken, points)]
+    placed = place_labels(requests, measure, (math.floor(frame.width), math.floor(frame.height)), keep_clear)
+    for request, said in zip(requests, said_at):
+        _draw_leader(axis, frame, request, said, placed)
+    return [_draw_label(axis, frame, label) for label in placed]
+
+
+def _pixel(axis: plt.Axes, frame: Bbox, point: tuple[float, float]) -> tuple[float, float]:
+    """A data point in pixels from the map's top-left corner, y down."""
+    x, y = axis.transData.transform(point)
+    return float(x - frame.x0), float(frame.y1 - y)
+
+
+def _data(axis: plt.Axes, frame: Bbox, pixel: tuple[float, float]) -> tuple[float, float]:
+    """A pixel from the map's top-left corner, y down, as a data point."""
+    x, y = axis.transData.inverted().transform((frame.x0 + pixel[0], frame.y1 - pixel[1]))
+    return float(x), float(y)
+
+
+def _draw_label(axis: plt.Axes, frame: Bbox, label: PlacedLabel) -> plt.Text:
+    x0, y0, x1, y1 = label.box
+    pad = LABEL_PAD_PX * 72 / axis.figure.dpi / LABEL_STYLE["fontsize"]  # in font sizes
+    return axis.text(*_data(axis, frame, ((x0 + x1) / 2, (y0 + y1) / 2)), "\n".join(label.lines), ha="center",
+                     va="center", zorder=4, **LABEL_STYLE,
+                     bbox={"boxstyle": f"square,pad={pad}", "facecolor": "white", "edgecolor": "none", "alpha": 0.85})
+
+
+def _draw_leader(axis: plt.Axes, frame: Bbox, request: LabelRequest, said: tuple[float, float],
+                 placed: list[PlacedLabel]) -> None:
+    """A thin line from the nearest label showing the request's text to where it was said."""
+    boxes = [label.box for label in placed if request.text in label.lines]
+    assert boxes, f"no room on the map for {request.text!r}"
+    x0, y0, x1, y1 = min(boxes, key=lambda box: math.dist(request.anchor, ((box[0] + box[2]) / 2,
+                                                                           (box[1] + box[3]) / 2)))
+    edge = (min(max(request.anchor[0], x0), x1), min(max(request.anchor[1], y0), y1))
+    start = _data(axis, frame, edge)
+    axis.plot([start[0], said[0]], [start[1], said[1]], color="crimson", linewidth=0.7, zorder=3)
+
+
+def check_apart(figure: plt.Figure, axis: plt.Axes, texts: list[plt.Text]) -> None:
+    """Fails unless the labels as drawn lie inside the map and no two of them overlap."""
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    frame = axis.get_window_extent(renderer)
+    boxes: list[Box] = []
+    for text in texts:
+        extent = text.get_bbox_patch().get_window_extent(renderer)
+        assert frame.x0 - 1 <= extent.x0 and extent.x1 <= frame.x1 + 1 and frame.y0 - 1 <= extent.y0 \
+            and extent.y1 <= frame.y1 + 1, f"label {text.get_text()!r} leaves the map"
+        boxes.append((math.floor(extent.x0), math.floor(extent.y0), math.ceil(extent.x1), math.ceil(extent.y1)))
+    for (a, text_a), (b, text_b) in itertools.combinations(zip(boxes, texts), 2):
+        assert not boxes_overlap(a, b), f"labels {text_a.get_text()!r} and {text_b.get_text()!r} overlap"
+
+
+def _square(centre: tuple[float, float], half: int) -> Box:
+    x, y = round(centre[0]), round(centre[1])
+    return x - half, y - half, x + half + 1, y + half + 1
 
 
 if __name__ == "__main__":

@@ -3,21 +3,26 @@
 Drawing order: the general groups (floor, door, wall, obstacles), then the transparent classes on top, so glass
 seen against a wall is drawn as glass. Per class: a fill blended at its opacity, diagonal hatching, an outline
 inside the region's boundary with a casing on both sides of it, and a label with the class name and, when
-depth is given, its distance in a black box with white text (21:1). On video the scene outside the highlighted
-regions is dimmed and its edges can be sharpened; on optical see-through the renderer returns the display's
-light alone (black shows nothing) and `optical_view` shows what the wearer sees.
+depth is given, its distance in a black box with white text (21:1), placed so that no two labels overlap
+(`label_layout`: glass first, then the nearest; crowded labels are stacked into one box). On video the scene
+outside the highlighted regions is dimmed and its edges can be sharpened; on optical see-through the renderer
+returns the display's light alone (black shows nothing) and `optical_view` shows what the wearer sees.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from t4t_ar.classes import OVERLAY_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES
+from t4t_ar.classes import (
+    OVERLAY_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES, TRANSPARENT_STUFF, TRANSPARENT_THINGS,
+)
 from t4t_ar.render.contrast import optical_view
+from t4t_ar.render.label_layout import Box, LabelRequest, place_labels
 from t4t_ar.render.palette import Palette
 
 HATCH_PERIOD = 12
@@ -29,6 +34,8 @@ LABEL_GRID = 8
 MIN_LABEL_AREA = 0.01
 """A region needs this share of the image to carry a label."""
 FONT = cv2.FONT_HERSHEY_DUPLEX
+TRANSPARENT = TRANSPARENT_STUFF | TRANSPARENT_THINGS
+"""Classes whose labels are most urgent: what a low-vision walker is least likely to see."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +97,8 @@ class OverlayRenderer:
         self._one_casing = next(iter(casings)) if len(casings) == 1 else None
         level = np.arange(256, dtype=np.float32) * np.float32(1.0 - palette.dimming)
         self._dim = np.clip(np.round(level), 0, 255).astype(np.uint8)
+        self.last_label_boxes: list[Box] = []
+        """The label boxes the last `render` drew, in picture pixels."""
 
     def regions(self, labels: Mapping[str, np.ndarray]) -> np.ndarray:
         """The id of the highlighted class at each pixel (0: none); transparent classes win over general ones."""
@@ -104,11 +113,12 @@ class OverlayRenderer:
         return ids
 
     def render(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None,
-               depth_is_solid: bool = False) -> np.ndarray:
+               depth_is_solid: bool = False, *, keep_clear: Sequence[Box] = ()) -> np.ndarray:
         """The displayed image (video: the composite; optical: the display's light on black), uint8 HxWx3.
 
         `depth_is_solid`: the depth has glass filled by its planes (scene analysis), so a region's distance is read inside
-        it; otherwise along its edge, since a depth camera sees through glass."""
+        it; otherwise along its edge, since a depth camera sees through glass. `keep_clear`: boxes (x0, y0, x1, y1,
+        exclusive ends) no label may cover, such as a caption band."""
         t = self.tables
         region = self.regions(labels)
         inside = region > 0
@@ -127,12 +137,13 @@ class OverlayRenderer:
         cv2.copyTo(colour, solid.view(np.uint8), out)
         if video:
             self._draw_casing(out, region, inside, distance)
-        self._draw_labels(out, region, depth, depth_is_solid)
+        self.last_label_boxes = self._draw_labels(out, region, depth, depth_is_solid, keep_clear)
         return out
 
-    def seen(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None) -> np.ndarray:
+    def seen(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None, *,
+             keep_clear: Sequence[Box] = ()) -> np.ndarray:
         """What the wearer sees: the composite on video, the world through the visor plus the light on optical."""
-        shown = self.render(rgb, labels, depth)
+        shown = self.render(rgb, labels, depth, keep_clear=keep_clear)
         if self.display == "video":
             return shown
         return optical_view(rgb, shown).astype(np.uint8)
@@ -182,11 +193,25 @@ class OverlayRenderer:
         return self._stripes[shape]
 
     def _draw_labels(self, picture: np.ndarray, region: np.ndarray, depth: np.ndarray | None,
-                     depth_is_solid: bool) -> None:
+                     depth_is_solid: bool, keep_clear: Sequence[Box]) -> list[Box]:
+        """Draws the regions' labels where none overlaps another; their boxes."""
+        requests = self._label_requests(region, depth, depth_is_solid)
+        if not requests:
+            return []
+        scale = self.palette.label_scale * picture.shape[1] / 640 * 0.6
+        placed = place_labels(requests, lambda lines: _label_size(lines, scale),
+                              (picture.shape[1], picture.shape[0]), keep_clear)
+        for label in placed:
+            _label_box(picture, label.lines, label.box, scale)
+        return [label.box for label in placed]
+
+    def _label_requests(self, region: np.ndarray, depth: np.ndarray | None,
+                        depth_is_solid: bool) -> list[LabelRequest]:
+        """A label at the centroid of each labelled region large enough: its class and, when known, its distance."""
         t = self.tables
         small = region[::LABEL_GRID, ::LABEL_GRID]
         small_depth = None if depth is None else depth[::LABEL_GRID, ::LABEL_GRID]
-        scale = self.palette.label_scale * picture.shape[1] / 640 * 0.6
+        requests = []
         for class_id in np.unique(small):
             if class_id == 0 or not t.labelled[class_id]:
                 continue
@@ -194,11 +219,15 @@ class OverlayRenderer:
             for component in range(1, count):
                 if stats[component, cv2.CC_STAT_AREA] < MIN_LABEL_AREA * small.size:
                     continue
-                text = t.names[class_id]
+                name = t.names[class_id]
+                metres = None
                 if small_depth is not None:
-                    text += _distance_text(components == component, small_depth, depth_is_solid)
+                    metres = _median_depth(components == component, small_depth, depth_is_solid)
+                text = name if metres is None else f"{name} {metres:.1f} m"
                 x, y = centroids[component] * LABEL_GRID
-                _text_box(picture, text, (int(x), int(y)), scale)
+                requests.append(LabelRequest(text, (float(x), float(y)), 0 if name in TRANSPARENT else 1,
+                                             math.inf if metres is None else metres))
+        return requests
 
 
 def _distance_text(component: np.ndarray, depth: np.ndarray, depth_is_solid: bool = False) -> str:
@@ -208,11 +237,17 @@ def _distance_text(component: np.ndarray, depth: np.ndarray, depth_is_solid: boo
     The edge, not the inside, of raw depth: a depth camera sees through glass, but a door's or window's frame is
     where it is. Solid depth has the glass itself, which also serves when the region fills the view.
     """
+    metres = _median_depth(component, depth, depth_is_solid)
+    return "" if metres is None else f" {metres:.1f} m"
+
+
+def _median_depth(component: np.ndarray, depth: np.ndarray, depth_is_solid: bool = False) -> float | None:
+    """The median depth along the region's edge (inside it, for solid depth); None when nothing there was measured."""
     where = component
     if not depth_is_solid:
         where = component & ~cv2.erode(component.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
     values = depth[where & (depth > 0)]
-    return f" {float(np.median(values)):.1f} m" if values.size else ""
+    return float(np.median(values)) if values.size else None
 
 
 def _distance_to_boundary(region: np.ndarray) -> np.ndarray:
@@ -231,15 +266,35 @@ def _distance_to_boundary(region: np.ndarray) -> np.ndarray:
     return cv2.distanceTransform(1 - edge, cv2.DIST_C, 3, dstType=cv2.CV_8U)
 
 
-def _text_box(picture: np.ndarray, text: str, centre: tuple[int, int], scale: float) -> None:
-    """White text on a black box centred on `centre`, kept inside the picture."""
-    thickness = max(1, round(scale * 2))
-    (width, height), baseline = cv2.getTextSize(text, FONT, scale, thickness)
-    pad = max(2, round(4 * scale))
-    x = int(np.clip(centre[0] - width // 2, pad, max(pad, picture.shape[1] - width - pad)))
-    y = int(np.clip(centre[1] + height // 2, height + pad, max(height + pad, picture.shape[0] - baseline - pad)))
-    cv2.rectangle(picture, (x - pad, y - height - pad), (x + width + pad, y + baseline + pad), (0, 0, 0), cv2.FILLED)
-    cv2.putText(picture, text, (x, y), FONT, scale, (255, 255, 255), thickness, cv2.LINE_AA)
+def _text_style(scale: float) -> tuple[int, int]:
+    """(stroke thickness, padding) of label text at a scale, in pixels."""
+    return max(1, round(scale * 2)), max(2, round(4 * scale))
+
+
+def _line_sizes(lines: tuple[str, ...], scale: float) -> list[tuple[int, int, int]]:
+    """(width, height above the baseline, depth below it) of each line of text."""
+    thickness, _ = _text_style(scale)
+    return [(width, height, baseline)
+            for (width, height), baseline in (cv2.getTextSize(line, FONT, scale, thickness) for line in lines)]
+
+
+def _label_size(lines: tuple[str, ...], scale: float) -> tuple[int, int]:
+    """(width, height) of the box `_label_box` draws for these lines, padding included."""
+    _, pad = _text_style(scale)
+    sizes = _line_sizes(lines, scale)
+    width = max(size[0] for size in sizes)
+    height = sum(size[1] + size[2] for size in sizes) + pad * (len(sizes) - 1)
+    return width + 2 * pad + 1, height + 2 * pad + 1
+
+
+def _label_box(picture: np.ndarray, lines: tuple[str, ...], box: Box, scale: float) -> None:
+    """White lines of text on a black box filling `box`, one under another."""
+    thickness, pad = _text_style(scale)
+    cv2.rectangle(picture, (box[0], box[1]), (box[2] - 1, box[3] - 1), (0, 0, 0), cv2.FILLED)
+    top = box[1] + pad
+    for line, (_, height, baseline) in zip(lines, _line_sizes(lines, scale)):
+        cv2.putText(picture, line, (box[0] + pad, top + height), FONT, scale, (255, 255, 255), thickness, cv2.LINE_AA)
+        top += height + baseline + pad
 
 
 def _keep_few(cache: dict) -> None:

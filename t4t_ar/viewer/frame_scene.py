@@ -3,6 +3,7 @@ glass surfaces as meshes in the world)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +13,7 @@ from t4t_ar.perception.fusion import PointCloud, frame_cloud
 from t4t_ar.perception.scene import GlassSurface, SceneAnalyser, SceneAnalysis
 from t4t_ar.perception.segmenter import OracleSegmenter
 from t4t_ar.render.contrast import optical_view_image, simulate_cvd_image
+from t4t_ar.render.label_layout import Box
 from t4t_ar.render.overlay import OverlayRenderer
 
 CLOUD_STRIDE = 8
@@ -54,16 +56,19 @@ def frame_scene(index: int, frame: RGBDFrame, analyser: SceneAnalyser) -> FrameS
     return FrameScene(index, frame, np.asarray(pose, np.float64), frame.pose is not None, analysis)
 
 
-def overlay_picture(scene: FrameScene, renderer: OverlayRenderer) -> np.ndarray:
-    """What the display draws (video: the composite; optical: its light on black); the colour image without labels."""
+def overlay_picture(scene: FrameScene, renderer: OverlayRenderer, *, keep_clear: Sequence[Box] = ()) -> np.ndarray:
+    """What the display draws (video: the composite; optical: its light on black); the colour image without labels.
+
+    `keep_clear`: boxes of the picture no label may cover."""
     if scene.labels is None:
         return scene.frame.rgb
-    return renderer.render(scene.frame.rgb, scene.labels, scene.depth, depth_is_solid=scene.analysis is not None)
+    return renderer.render(scene.frame.rgb, scene.labels, scene.depth, depth_is_solid=scene.analysis is not None,
+                           keep_clear=keep_clear)
 
 
-def wearer_picture(scene: FrameScene, renderer: OverlayRenderer) -> np.ndarray:
+def wearer_picture(scene: FrameScene, renderer: OverlayRenderer, *, keep_clear: Sequence[Box] = ()) -> np.ndarray:
     """What the wearer sees: on video the composite, on optical the world through the visor plus the display's light."""
-    shown = overlay_picture(scene, renderer)
+    shown = overlay_picture(scene, renderer, keep_clear=keep_clear)
     if renderer.display == "video" or scene.labels is None:
         return shown
     return optical_view_image(scene.frame.rgb, shown)
