@@ -25,13 +25,14 @@ import viser.transforms as vtf
 
 from t4t_ar.frames import CameraIntrinsics
 from t4t_ar.perception.fusion import PointCloud
-from t4t_ar.perception.guidance import FeedbackEvent
+from t4t_ar.perception.guidance import FeedbackEvent, clock_direction
 from t4t_ar.perception.scene import SceneAnalyser
-from t4t_ar.perception.speech import wav_bytes
+from t4t_ar.perception.speech import AudioClip, wav_bytes
 from t4t_ar.record.reader import RecordingReader
 from t4t_ar.render.palette import Palette
-from t4t_ar.text import markdown_safe, terminal_safe
+from t4t_ar.text import html_safe, markdown_safe, terminal_safe
 from t4t_ar.viewer.controls import Checked, boolean, number_in, one_of
+from t4t_ar.viewer.event_labels import CAPTION_BAND, LAYOUT_EVERY_S, EventLabel, EventLabels
 from t4t_ar.viewer.frame_scene import (
     FrameScene, as_seen_by, frame_scene, glass_mesh, mesh_outline, overlay_picture, scene_cloud, wearer_picture,
 )
@@ -49,9 +50,18 @@ EVENT_LABEL_S = 10.0
 GLASS_OPACITY = 0.45
 UNPLACED_EVENT_M = 1.5
 """An event without a distance is labelled this far along its bearing."""
+CAPTION_MS = 3000
+"""An event without recorded speech is captioned this long when jumped to."""
 EVENT_SPEECH_FRAMES = 90
 """An event's speech is the first clip recorded within this many frames after it (synthesis takes a moment)."""
 PRIORITY_COLOURS = {0: (255, 60, 40), 1: (255, 170, 0), 2: (80, 200, 255)}
+TEXT_SIZES = {"normal": "normal", "large (1.5×)": "large", "x-large (2×)": "x-large"}
+"""Text size on the page (label -> the marker viewer.css scales the page by)."""
+PANEL_WIDTHS = {"normal": 400, "large": 560, "x-large": 680}
+"""The docked panel's width in CSS pixels at each text size (the user can drag it wider or narrower)."""
+KEYS_HELP = ("Keys: Space or K play/pause · , and . step a frame · [ and ] step an event · H hides the panel "
+             "· Tab moves between controls")
+DEFAULT_ASPECT = 16 / 10
 BROWSER_ASPECTS = (0.25, 4.0)
 """The wearer's picture is padded for a window from 1:4 to 4:1, whatever shape a page claims."""
 _CACHED_SCENES = 8
@@ -88,9 +98,9 @@ class RecordingFeed:
             return self._cache[index]
 
 
-def letterboxed(picture: np.ndarray, intrinsics: CameraIntrinsics, aspect: float) -> tuple[np.ndarray, float]:
-    """The picture padded with black to the browser's aspect, centred on the principal point, and the vertical
-    field of view (radians) that makes it line up with the 3D scene (the browser stretches the background)."""
+def letterbox(intrinsics: CameraIntrinsics, aspect: float) -> tuple[int, int, int, int, float]:
+    """(width, height, left, top, vertical field of view in radians) of a camera's picture padded to the browser's
+    aspect around the principal point, so that it lines up with the 3D scene (the browser stretches the background)."""
     k = intrinsics
     half_x = max(k.cx, k.width - k.cx) / k.fx
     half_y = max(k.cy, k.height - k.cy) / k.fy
@@ -98,11 +108,33 @@ def letterboxed(picture: np.ndarray, intrinsics: CameraIntrinsics, aspect: float
         half_x = half_y * aspect
     else:
         half_y = half_x / aspect
-    width, height = round(2 * half_x * k.fx), round(2 * half_y * k.fy)
-    left, top = round(half_x * k.fx - k.cx), round(half_y * k.fy - k.cy)
+    return (round(2 * half_x * k.fx), round(2 * half_y * k.fy), round(half_x * k.fx - k.cx),
+            round(half_y * k.fy - k.cy), 2.0 * math.atan(half_y))
+
+
+def letterboxed(picture: np.ndarray, intrinsics: CameraIntrinsics, aspect: float) -> tuple[np.ndarray, float]:
+    """The picture padded with black to the browser's aspect (see `letterbox`), and its vertical field of view."""
+    width, height, left, top, fov = letterbox(intrinsics, aspect)
     padded = np.zeros((height, width, 3), np.uint8)
     padded[top:top + picture.shape[0], left:left + picture.shape[1]] = picture
-    return padded, 2.0 * math.atan(half_y)
+    return padded, fov
+
+
+def page_aspect(client: viser.ClientHandle) -> float:
+    """The shape of a page's view, width over height, within BROWSER_ASPECTS."""
+    try:
+        aspect = client.camera.aspect
+    except AssertionError:  # the browser has not said its size yet; its first camera message redraws
+        return DEFAULT_ASPECT
+    # The window's shape comes from the page: a hostile one could ask for a picture a billion pixels tall.
+    return float(np.clip(aspect, *BROWSER_ASPECTS)) if math.isfinite(aspect) else DEFAULT_ASPECT
+
+
+def caption_rows(intrinsics: CameraIntrinsics, aspect: float) -> list[tuple[int, int, int, int]]:
+    """The part of a wearer picture that the caption covers once letterboxed for a view of this shape."""
+    _, height, _, top, _ = letterbox(intrinsics, aspect)
+    first = int(height * (1 - CAPTION_BAND)) - top
+    return [(0, max(first, 0), intrinsics.width, intrinsics.height)] if first < intrinsics.height else []
 
 
 def event_position(event: FeedbackEvent, world_from_camera: np.ndarray) -> np.ndarray:
@@ -132,13 +164,23 @@ def map_sample(cloud: PointCloud, limit: int = MAX_MAP_POINTS) -> PointCloud:
     return PointCloud(cloud.points[keep], cloud.colours[keep], cloud.labels[keep])
 
 
+def on_screen(scene: FrameScene) -> list[str]:
+    """What the frame shows that matters, in words: each glass surface with its distance and clock direction."""
+    if scene.analysis is None:
+        return ["no labels in this frame"] if scene.labels is None else ["no glass in view"]
+    parts = [f"{surface.name} {surface.distance_m:.1f} m ahead, {clock_direction(surface.bearing_deg)}"
+             for surface in sorted(scene.analysis.glass, key=lambda s: s.distance_m or math.inf)
+             if surface.distance_m is not None]
+    return parts or ["no glass in view"]
+
+
 class Viewer:
     """The viser page over a FrameFeed and its Timeline; `live` shows the newest frame instead of playback."""
 
     def __init__(self, server: viser.ViserServer, feed: FrameFeed, timeline: Timeline, palette: Palette,
                  palette_dir: Path, title: str, notes: list[str] | None = None, live: bool = False,
                  wearer: bool = False, display: str | None = None, can_save: bool = True,
-                 has_guidance: bool = True) -> None:
+                 has_guidance: bool = True, text_size: str = "normal") -> None:
         self.server, self.feed, self.timeline, self.live = server, feed, timeline, live
         self.has_guidance = has_guidance
         self.position = 0
@@ -154,19 +196,22 @@ class Viewer:
         self._map_sent_at = 0.0
         self._clip_count = 0
         self._glass_names: list[str] = []
-        self._label_names: list[str] = []
+        self.event_labels = EventLabels(server)
         self._on_drawn: list[Callable[[FrameScene], None]] = []
         self._failures: set[str] = set()
-        server.gui.configure_theme(control_width="large", dark_mode=True)
+        # viser's logo and share button are a link away and a cloud service this viewer has no use for.
+        server.gui.configure_theme(control_width="large", dark_mode=True, show_logo=False, show_share_button=False)
+        # Docked beside the view, never over the wearer's picture; the user can collapse it (H) or resize it.
+        server.gui.main_panel.dock_right()
         server.gui.add_markdown(f"**{markdown_safe(title)}**" +
                                 "".join(f"\n\n⚠ {markdown_safe(note)}" for note in notes or []))
         self._add_playback()
-        self._add_view(wearer, display or palette.display)
+        self._add_view(wearer, display or palette.display, text_size)
         self.panel = PalettePanel(server, palette, palette_dir, on_change=self._recolour, can_save=can_save)
         self._add_scene()
         self._apply_view()
         server.on_client_connect(self._connected)
-        server.on_client_disconnect(lambda client: self._camera_set.pop(client.client_id, None))
+        server.on_client_disconnect(self._disconnected)
         self._worker = threading.Thread(target=self._draw_loop, name="viewer-draw", daemon=True)
         self._worker.start()
         self._player = None if live else threading.Thread(target=self._play_loop, name="viewer-play", daemon=True)
@@ -226,11 +271,17 @@ class Viewer:
             self.speech = Checked(gui.add_checkbox("Speech audio", True, hint="play the recorded speech in the browser"),
                                   boolean)
             self.audio = gui.add_html("")
-        self.status = gui.add_markdown("")
+        self.status = gui.add_html("")
 
-    def _add_view(self, wearer: bool, display: str) -> None:
+    def _add_view(self, wearer: bool, display: str, text_size: str) -> None:
         gui = self.server.gui
         with gui.add_folder("View"):
+            chosen_size = next(label for label, size in TEXT_SIZES.items() if size == text_size)
+            self.text_size = Checked(gui.add_dropdown("Text size", tuple(TEXT_SIZES), initial_value=chosen_size,
+                                                      hint="the panel's text and controls, 1.5 or 2 times larger"),
+                                     one_of(TEXT_SIZES), lambda _: self._resize_text())
+            self._text_marker = gui.add_html("")
+            self._resize_text()
             self.wearer = Checked(gui.add_checkbox("Wearer view", wearer,
                                                    hint="HoloLens-like: the camera locked to the recorded head pose"),
                                   boolean, lambda _: self._switch_view())
@@ -241,6 +292,10 @@ class Viewer:
             shows = ("overlay", "colour")
             self.frustum_shows = Checked(gui.add_dropdown("Camera shows", shows, initial_value="overlay"),
                                          one_of(shows), lambda _: self._restyle())
+            self.shortcuts = Checked(gui.add_checkbox("Keyboard shortcuts", True,
+                                                      hint="single keys for playback; off if they get in the way"),
+                                     boolean)
+            gui.add_markdown(KEYS_HELP)
 
     def _add_scene(self) -> None:
         scene = self.server.scene
@@ -251,6 +306,12 @@ class Viewer:
         scene.add_light_ambient("/lights/ambient", intensity=1.0)
         self.frustum = scene.add_camera_frustum("/world/camera", fov=1.0, aspect=4 / 3, scale=0.35,
                                                 color=(255, 220, 0), thickness=0.012)
+
+    def _resize_text(self) -> None:
+        # viewer.css scales the page from this marker, so every size rule stays in one stylesheet.
+        size = TEXT_SIZES[self.text_size.value]
+        self._text_marker.content = f'<span data-t4t-text-size="{size}" hidden></span>'
+        self.server.gui.main_panel.set_width(PANEL_WIDTHS[size])
 
     @property
     def display_model(self) -> str:
@@ -294,12 +355,26 @@ class Viewer:
                 time.sleep(0.01)
 
     def _play_audio(self, clips: list[TimedClip]) -> None:
-        if not clips or not self.speech.value:
-            return
+        """Plays the newest clip (speech, or an earcon) with the sentence it belongs to as a caption."""
+        if clips:
+            self._say(self._sentence_before(clips[-1].frame), clips[-1].clip)
+
+    def _sentence_before(self, frame: int) -> str:
+        """The text of the last guidance event at or before `frame` (what a clip recorded then says)."""
+        texts = [event.text for at, event in self.timeline.events() if at <= frame]
+        return texts[-1] if texts else ""
+
+    def _say(self, text: str, clip: AudioClip | None) -> None:
+        """The clip's audio (when speech is on) and `text` as a caption over the view for as long as it lasts."""
         self._clip_count += 1
-        data = base64.b64encode(wav_bytes(clips[-1].clip)).decode("ascii")
-        self.audio.content = (f'<audio controls autoplay data-clip="{self._clip_count}" style="width:100%" '
-                              f'src="data:audio/wav;base64,{data}"></audio>')
+        duration_ms = round(1000 * len(clip.samples) / clip.sample_rate) if clip is not None else CAPTION_MS
+        content = (f'<span data-t4t-caption="{html_safe(text)}" data-clip="{self._clip_count}" '
+                   f'data-duration-ms="{duration_ms}" hidden></span>')
+        if clip is not None and self.speech.value:
+            data = base64.b64encode(wav_bytes(clip)).decode("ascii")
+            content += (f'<audio controls autoplay aria-label="Spoken guidance" style="width:100%" '
+                        f'src="data:audio/wav;base64,{data}"></audio>')
+        self.audio.content = content
 
     def _event_options(self) -> tuple[str, ...]:
         return tuple(self._event_label(frame, event) for frame, event in self.timeline.events())
@@ -328,9 +403,10 @@ class Viewer:
             self._go_to_event(min(later) if direction > 0 else max(later))
 
     def _go_to_event(self, frame: int) -> None:
-        """Shows an event's frame and plays the first speech recorded after it."""
+        """Shows an event's frame and plays the first speech recorded after it, captioned with its sentence."""
         self.seek(frame)
-        self._play_audio(self.timeline.clips_between(frame, frame + EVENT_SPEECH_FRAMES)[:1])
+        clips = self.timeline.clips_between(frame, frame + EVENT_SPEECH_FRAMES)[:1]
+        self._say(self._sentence_before(frame), clips[0].clip if clips else None)
 
     # --- drawing ------------------------------------------------------------------------------------------------
 
@@ -351,7 +427,8 @@ class Viewer:
                 self._report_failure(error)
 
     def _draw_next(self) -> None:
-        if not self._wake.wait(timeout=1.0):
+        if not self._wake.wait(timeout=LAYOUT_EVERY_S):
+            self.event_labels.refresh_stale()
             self._refresh_world()
             return
         self._wake.clear()
@@ -361,7 +438,8 @@ class Viewer:
         try:
             scene = target if isinstance(target, FrameScene) else self.feed.scene(target)
         except Exception as error:  # a damaged frame is reported on the page, not fatal
-            self.status.content = f"**Frame {target} cannot be read:** {markdown_safe(error)}"
+            self.status.content = (f'<div class="t4t-ar-status"><p><strong>Frame {target + 1} cannot be read:</strong> '
+                                   f'{html_safe(error)}</p></div>')
             return
         start = time.perf_counter()
         self._draw(scene)
@@ -378,7 +456,8 @@ class Viewer:
             # One line on the terminal; the traceback only for whoever turns on debug logging.
             log.error("t4t-ar: a frame was not drawn (%s); the viewer goes on", terminal_safe(kind))
             log.debug("the frame's traceback", exc_info=error)
-        self.status.content = f"**A frame was not drawn:** {markdown_safe(kind)}"
+        self.status.content = (f'<div class="t4t-ar-status"><p><strong>A frame was not drawn:</strong> '
+                               f'{html_safe(kind)}</p></div>')
 
     def _draw(self, scene: FrameScene) -> None:
         self.drawn = scene
@@ -399,8 +478,12 @@ class Viewer:
             self._draw_glass(scene, renderer, vision)
             self._draw_events(scene)
             self._refresh_world(force=False)
-        wearer = as_seen_by(wearer_picture(scene, renderer), vision) if self.wearer.value else None
-        for client in list(self.server.get_clients().values()):
+        clients = list(self.server.get_clients().values())
+        wearer = None
+        if self.wearer.value:
+            band = caption_rows(scene.frame.intrinsics, page_aspect(clients[0]) if clients else DEFAULT_ASPECT)
+            wearer = as_seen_by(wearer_picture(scene, renderer, keep_clear=band), vision)
+        for client in clients:
             if wearer is not None:
                 self._wear(client, scene, wearer)
         regions = renderer.regions(scene.labels) if scene.labels is not None else None
@@ -439,22 +522,20 @@ class Viewer:
             self._glass_names.append(name)
 
     def _draw_events(self, scene: FrameScene) -> None:
-        for name in self._label_names:
-            self.server.scene.remove_by_name(name)
-        self._label_names = []
+        """A marker where each past event was, and labels of the recent ones (none in the wearer view, where the
+        caption carries the sentence and the overlay's own labels must stay readable)."""
         now = self.timeline.frame_times[scene.index] if scene.index < len(self.timeline.frame_times) else 0
         past = [(frame, event) for frame, event in self.timeline.events() if frame <= scene.index]
-        positions, colours = [], []
-        for number, (frame, event) in enumerate(past):
+        positions, colours, recent = [], [], []
+        for frame, event in past:
             pose = self.timeline.pose(frame)
             where = event_position(event, pose if pose is not None else np.eye(4))
             positions.append(where)
             colours.append(PRIORITY_COLOURS.get(event.priority, (255, 255, 255)))
             if (now - self.timeline.frame_times[frame]) / 1e9 <= EVENT_LABEL_S:
-                name = f"/world/events/label_{number}"
-                self.server.scene.add_label(name, event.text, position=where, anchor="bottom-center",
-                                            font_screen_scale=1.3)
-                self._label_names.append(name)
+                distance = event.distance_m if event.distance_m and math.isfinite(event.distance_m) else math.inf
+                recent.append(EventLabel(event.text, where, event.priority, distance))
+        self.event_labels.show(recent, hidden=self.wearer.value)
         if positions:
             self.server.scene.add_point_cloud("/world/events/markers", np.array(positions, np.float32),
                                               np.array(colours, np.uint8), point_size=0.08, point_shape="circle",
@@ -487,16 +568,14 @@ class Viewer:
                                                 visible=visible)
 
     def _status(self, scene: FrameScene) -> str:
+        """The status line: the frame and what is on screen in words (mirrored into a live region by viewer.js)."""
         times = self.timeline.frame_times
         seconds = (times[scene.index] - times[0]) / 1e9 if scene.index < len(times) else 0.0
         total = (times[-1] - times[0]) / 1e9 if times else 0.0
-        lines = [f"**Frame {scene.index + 1} of {max(len(self.feed), scene.index + 1)}** · {seconds:.1f} s of "
-                 f"{total:.1f} s"]
-        if scene.analysis is not None:
-            for surface in scene.analysis.glass:
-                if surface.distance_m is not None:
-                    lines.append(f"{surface.name}: {surface.distance_m:.1f} m, {surface.bearing_deg:+.0f}°")
-        return "\n\n".join(lines)
+        frame = f"Frame {scene.index + 1} of {max(len(self.feed), scene.index + 1)}"
+        seen = " · ".join(html_safe(part) for part in on_screen(scene))
+        return (f'<div class="t4t-ar-status"><p data-t4t-status><strong>{frame}</strong> · {seen}</p>'
+                f'<p>{seconds:.1f} s of {total:.1f} s</p></div>')
 
     # --- cameras ------------------------------------------------------------------------------------------------
 
@@ -506,12 +585,7 @@ class Viewer:
         handle.position = world_from_camera[:3, 3]
 
     def _wear(self, client: viser.ClientHandle, scene: FrameScene, picture: np.ndarray) -> None:
-        try:
-            aspect = client.camera.aspect
-        except AssertionError:  # the browser has not said its size yet; its first camera message redraws
-            aspect = 16 / 10
-        # The window's shape comes from the page: a hostile one could ask for a picture a billion pixels tall.
-        aspect = float(np.clip(aspect, *BROWSER_ASPECTS)) if math.isfinite(aspect) else 16 / 10
+        aspect = page_aspect(client)
         padded, fov = letterboxed(picture, scene.frame.intrinsics, aspect)
         # PNG: JPEG's chroma subsampling washes out thin coloured stripes, and these colours are tuned for someone.
         client.scene.set_background_image(padded, format="png")
@@ -528,6 +602,8 @@ class Viewer:
         """While the wearer view is on, a camera the user moved snaps back onto the head pose, and a browser whose
         window changed shape gets the picture padded anew."""
         wanted = self._camera_set.get(camera.client.client_id)
+        if not self.wearer.value:
+            self.event_labels.camera_moved(camera.client)
         if not self.wearer.value or wanted is None:
             return
         wxyz, position, aspect = wanted
@@ -568,6 +644,10 @@ class Viewer:
             client.camera.position = head - 4.0 * forward + 3.5 * up
             client.camera.look_at = head + 2.0 * forward
             client.camera.fov = math.radians(60)
+
+    def _disconnected(self, client: viser.ClientHandle) -> None:
+        self._camera_set.pop(client.client_id, None)
+        self.event_labels.forget(client.client_id)
 
     def _connected(self, client: viser.ClientHandle) -> None:
         client.camera.on_update(self._camera_moved)
