@@ -162,9 +162,11 @@
     return false;
   }
 
-  // viser's own collapse control of the docked panel (it expands the panel again when collapsed).
+  // viser's own controls of the docked panel: collapse it to a rail, or expand the rail again.
   function togglePanel() {
-    const control = document.querySelector("[data-dock-region-collapse]");
+    const expand = document.querySelector(
+      "[data-dock-minimize-all][aria-expanded='false'], [data-dock-region-collapse][aria-expanded='false']");
+    const control = expand || document.querySelector("[data-dock-region-collapse]");
     if (control) control.click();
   }
 
