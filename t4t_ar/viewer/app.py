@@ -271,6 +271,7 @@ class Viewer:
             self.speech = Checked(gui.add_checkbox("Speech audio", True, hint="play the recorded speech in the browser"),
                                   boolean)
             self.audio = gui.add_html("")
+            self.caption = gui.add_html("")
         self.status = gui.add_html("")
 
     def _add_view(self, wearer: bool, display: str, text_size: str) -> None:
@@ -360,21 +361,33 @@ class Viewer:
             self._say(self._sentence_before(clips[-1].frame), clips[-1].clip)
 
     def _sentence_before(self, frame: int) -> str:
-        """The text of the last guidance event at or before `frame` (what a clip recorded then says)."""
-        texts = [event.text for at, event in self.timeline.events() if at <= frame]
-        return texts[-1] if texts else ""
+        """What was said with the last guidance events at or before `frame` (a clip recorded then says it)."""
+        events = [(at, event) for at, event in self.timeline.events() if at <= frame]
+        return self._sentence_at(events[-1][0]) if events else ""
+
+    def _sentence_at(self, frame: int) -> str:
+        """The guidance events of one frame as one caption."""
+        return ". ".join(event.text for at, event in self.timeline.events() if at == frame)
 
     def _say(self, text: str, clip: AudioClip | None) -> None:
         """The clip's audio (when speech is on) and `text` as a caption over the view for as long as it lasts."""
         self._clip_count += 1
+        number = self._clip_count
         duration_ms = round(1000 * len(clip.samples) / clip.sample_rate) if clip is not None else CAPTION_MS
-        content = (f'<span data-t4t-caption="{html_safe(text)}" data-clip="{self._clip_count}" '
-                   f'data-duration-ms="{duration_ms}" hidden></span>')
+        self.caption.content = (f'<span data-t4t-caption="{html_safe(text)}" data-clip="{number}" '
+                                f'data-duration-ms="{duration_ms}" hidden></span>')
+        # Taken back once said, so that a page opened later does not show an old sentence.
+        timer = threading.Timer(duration_ms / 1000, self._end_caption, (number,))
+        timer.daemon = True
+        timer.start()
         if clip is not None and self.speech.value:
             data = base64.b64encode(wav_bytes(clip)).decode("ascii")
-            content += (f'<audio controls autoplay aria-label="Spoken guidance" style="width:100%" '
-                        f'src="data:audio/wav;base64,{data}"></audio>')
-        self.audio.content = content
+            self.audio.content = (f'<audio controls autoplay data-clip="{number}" aria-label="Spoken guidance" '
+                                  f'style="width:100%" src="data:audio/wav;base64,{data}"></audio>')
+
+    def _end_caption(self, number: int) -> None:
+        if self._clip_count == number:
+            self.caption.content = ""
 
     def _event_options(self) -> tuple[str, ...]:
         return tuple(self._event_label(frame, event) for frame, event in self.timeline.events())
@@ -406,7 +419,7 @@ class Viewer:
         """Shows an event's frame and plays the first speech recorded after it, captioned with its sentence."""
         self.seek(frame)
         clips = self.timeline.clips_between(frame, frame + EVENT_SPEECH_FRAMES)[:1]
-        self._say(self._sentence_before(frame), clips[0].clip if clips else None)
+        self._say(self._sentence_at(frame), clips[0].clip if clips else None)
 
     # --- drawing ------------------------------------------------------------------------------------------------
 

@@ -204,7 +204,8 @@ def test_the_spoken_sentence_is_captioned_and_the_status_is_a_live_region(viewer
         caption = page.locator("#t4t-ar-caption")
         viewer.viewer._go_to_event(frame)
         caption.wait_for(state="visible")
-        assert caption.inner_text() == event.text
+        said = ". ".join(e.text for at, e in viewer.viewer.timeline.events() if at == frame)
+        assert event.text in said and caption.inner_text() == said, "the sentence of the event jumped to"
         size = page.evaluate("parseFloat(getComputedStyle(document.getElementById('t4t-ar-caption')).fontSize)")
         assert size >= 24
         colours = page.evaluate("[getComputedStyle(document.getElementById('t4t-ar-caption')).color, "
