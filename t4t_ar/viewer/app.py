@@ -384,6 +384,8 @@ class Viewer:
             data = base64.b64encode(wav_bytes(clip)).decode("ascii")
             self.audio.content = (f'<audio controls autoplay data-clip="{number}" aria-label="Spoken guidance" '
                                   f'style="width:100%" src="data:audio/wav;base64,{data}"></audio>')
+        else:
+            self.audio.content = ""
 
     def _end_caption(self, number: int) -> None:
         if self._clip_count == number:
