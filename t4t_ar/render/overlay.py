@@ -198,7 +198,7 @@ class OverlayRenderer:
         requests = self._label_requests(region, depth, depth_is_solid)
         if not requests:
             return []
-        scale = self.palette.label_scale * picture.shape[1] / 640 * 0.6
+        scale = _fitting_scale(requests, self.palette.label_scale * picture.shape[1] / 640 * 0.6, picture.shape[:2])
         placed = place_labels(requests, lambda lines: _label_size(lines, scale),
                               (picture.shape[1], picture.shape[0]), keep_clear)
         for label in placed:
@@ -276,6 +276,18 @@ def _line_sizes(lines: tuple[str, ...], scale: float) -> list[tuple[int, int, in
     thickness, _ = _text_style(scale)
     return [(width, height, baseline)
             for (width, height), baseline in (cv2.getTextSize(line, FONT, scale, thickness) for line in lines)]
+
+
+def _fitting_scale(requests: Sequence[LabelRequest], scale: float, shape: tuple[int, int]) -> float:
+    """The text scale, made smaller where the palette's is so large that a label would not fit in the picture
+    (a label that fits nowhere is left out, and a glass door's must never be)."""
+    for _ in range(3):  # padding and thickness round with the scale, so settle it in a few steps
+        width, height = (max(size) for size in zip(*(_label_size((r.text,), scale) for r in requests)))
+        shrink = min(0.95 * shape[1] / width, 0.45 * shape[0] / height, 1.0)
+        if shrink >= 1.0:
+            break
+        scale *= shrink
+    return scale
 
 
 def _label_size(lines: tuple[str, ...], scale: float) -> tuple[int, int]:

@@ -195,6 +195,7 @@ class Viewer:
         self._map_shown = (-1, -1)
         self._map_sent_at = 0.0
         self._clip_count = 0
+        self._caption_timer: threading.Timer | None = None
         self._glass_names: list[str] = []
         self.event_labels = EventLabels(server)
         self._on_drawn: list[Callable[[FrameScene], None]] = []
@@ -243,7 +244,9 @@ class Viewer:
         self._stop.set()
         self._wake.set()
         self._playing.set()
-        for thread in (self._worker, self._player):
+        if self._caption_timer is not None:
+            self._caption_timer.cancel()  # a caption taken back after the server stopped would make viser warn
+        for thread in (self._worker, self._player, self._caption_timer):
             if thread is not None:
                 thread.join(timeout=10)
 
@@ -377,9 +380,11 @@ class Viewer:
         self.caption.content = (f'<span data-t4t-caption="{html_safe(text)}" data-clip="{number}" '
                                 f'data-duration-ms="{duration_ms}" hidden></span>')
         # Taken back once said, so that a page opened later does not show an old sentence.
-        timer = threading.Timer(duration_ms / 1000, self._end_caption, (number,))
-        timer.daemon = True
-        timer.start()
+        if self._caption_timer is not None:
+            self._caption_timer.cancel()
+        self._caption_timer = threading.Timer(duration_ms / 1000, self._end_caption, (number,))
+        self._caption_timer.daemon = True
+        self._caption_timer.start()
         if clip is not None and self.speech.value:
             data = base64.b64encode(wav_bytes(clip)).decode("ascii")
             self.audio.content = (f'<audio controls autoplay data-clip="{number}" aria-label="Spoken guidance" '
@@ -388,7 +393,7 @@ class Viewer:
             self.audio.content = ""
 
     def _end_caption(self, number: int) -> None:
-        if self._clip_count == number:
+        if self._clip_count == number and not self._stop.is_set():
             self.caption.content = ""
 
     def _event_options(self) -> tuple[str, ...]:

@@ -3,6 +3,7 @@ keep their places; crowded labels stack and duplicates merge; and so on the demo
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from pathlib import Path
@@ -202,3 +203,20 @@ def test_side_by_side_regions_get_both_labels_apart():
         expected = np.zeros((box[3] - box[1], box[2] - box[0], 3), np.uint8)
         _label_box(expected, (text,), (0, 0, expected.shape[1], expected.shape[0]), scale)
         np.testing.assert_array_equal(picture[box[1]:box[3], box[0]:box[2]], expected)
+
+
+def test_a_palette_with_very_large_labels_still_labels_the_glass_door():
+    height, width = 480, 640
+    transparent = np.zeros((height, width), np.uint8)
+    transparent[80:400, 120:520] = TRANS10K_CLASSES.index("glass door")
+    general = np.full((height, width), STANFORD2D3D_CLASSES.index("floor"), np.uint8)
+    depth = np.full((height, width), 12.3, np.float32)
+    rgb = np.full((height, width, 3), 120, np.uint8)
+    palette = dataclasses.replace(load_palette("high-contrast"), label_scale=4.0)  # the most a palette may ask
+    renderer = OverlayRenderer(palette)
+    picture = renderer.render(rgb, {"transparent": transparent, "general": general}, depth, depth_is_solid=True)
+    boxes = renderer.last_label_boxes
+    assert len(boxes) == 1, "at label_scale 4 the text would be wider than the picture; it is shrunk, not dropped"
+    x0, y0, x1, y1 = boxes[0]
+    assert 0 <= x0 and x1 <= width and x1 - x0 > 0.8 * width
+    assert_boxes_are_drawn_labels(picture, boxes)

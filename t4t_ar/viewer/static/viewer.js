@@ -9,6 +9,10 @@
     "tabler-icon-arrow-back": "Back to the controls",
     "tabler-icon-x": "Close",
   };
+  const MANTINE_NAMES = {
+    "mantine-CloseButton-root": "Close",
+    "mantine-ColorInput-eyeDropperButton": "Pick the colour from the screen",
+  };
   const STATUS_EVERY_MS = 2000; // a screen reader hears the status at most this often while frames play
   const SHORTCUTS = {
     " ": () => clickButton(["Play", "Pause"]),
@@ -36,7 +40,10 @@
       if (accessibleText(button) || button.getAttribute("aria-labelledby")) continue;
       const icon = button.querySelector("svg[class*='tabler-icon-']");
       const known = icon && Object.keys(ICON_NAMES).find((name) => icon.classList.contains(name));
-      button.setAttribute("aria-label", known ? ICON_NAMES[known] : "Close");
+      // Mantine's own buttons (a notice's close, a colour field's eyedropper) draw icons that are not tabler's.
+      const mantine = Object.keys(MANTINE_NAMES).find((name) => button.classList.contains(name));
+      const name = known ? ICON_NAMES[known] : mantine ? MANTINE_NAMES[mantine] : null;
+      if (name) button.setAttribute("aria-label", name);
     }
   }
 
