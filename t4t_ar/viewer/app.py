@@ -52,6 +52,8 @@ UNPLACED_EVENT_M = 1.5
 """An event without a distance is labelled this far along its bearing."""
 CAPTION_MS = 3000
 """An event without recorded speech is captioned this long when jumped to."""
+CAPTION_KEPT_S = 3.0
+"""A caption stays on the server this long after its speech ended (the page hides it when the speech ends)."""
 EVENT_SPEECH_FRAMES = 90
 """An event's speech is the first clip recorded within this many frames after it (synthesis takes a moment)."""
 PRIORITY_COLOURS = {0: (255, 60, 40), 1: (255, 170, 0), 2: (80, 200, 255)}
@@ -379,10 +381,11 @@ class Viewer:
         duration_ms = round(1000 * len(clip.samples) / clip.sample_rate) if clip is not None else CAPTION_MS
         self.caption.content = (f'<span data-t4t-caption="{html_safe(text)}" data-clip="{number}" '
                                 f'data-duration-ms="{duration_ms}" hidden></span>')
-        # Taken back once said, so that a page opened later does not show an old sentence.
+        # Taken back a little after it was said, so that a page opened later shows no old sentence (and not at once,
+        # or a busy page would get the sentence and its removal together and show neither).
         if self._caption_timer is not None:
             self._caption_timer.cancel()
-        self._caption_timer = threading.Timer(duration_ms / 1000, self._end_caption, (number,))
+        self._caption_timer = threading.Timer(duration_ms / 1000 + CAPTION_KEPT_S, self._end_caption, (number,))
         self._caption_timer.daemon = True
         self._caption_timer.start()
         if clip is not None and self.speech.value:
