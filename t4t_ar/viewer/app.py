@@ -30,7 +30,7 @@ from t4t_ar.perception.scene import SceneAnalyser
 from t4t_ar.perception.speech import AudioClip, wav_bytes
 from t4t_ar.record.reader import RecordingReader
 from t4t_ar.render.palette import Palette
-from t4t_ar.text import html_safe, markdown_safe, terminal_safe
+from t4t_ar.text import html_safe, markdown_safe, shortened, terminal_safe
 from t4t_ar.viewer.controls import Checked, boolean, number_in, one_of
 from t4t_ar.viewer.event_labels import CAPTION_BAND, LAYOUT_EVERY_S, EventLabel, EventLabels
 from t4t_ar.viewer.frame_scene import (
@@ -557,7 +557,7 @@ class Viewer:
             colours.append(PRIORITY_COLOURS.get(event.priority, (255, 255, 255)))
             if (now - self.timeline.frame_times[frame]) / 1e9 <= EVENT_LABEL_S:
                 distance = event.distance_m if event.distance_m and math.isfinite(event.distance_m) else math.inf
-                recent.append(EventLabel(event.text, where, event.priority, distance))
+                recent.append(EventLabel(shortened(event.text, 120), where, event.priority, distance))
         self.event_labels.show(recent, hidden=self.wearer.value)
         if positions:
             self.server.scene.add_point_cloud("/world/events/markers", np.array(positions, np.float32),
