@@ -10,11 +10,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
+from t4t_ar import __version__
 from t4t_ar.cli_export import add_export_parser, cmd_export
 from t4t_ar.cli_view import add_view_parser, cmd_view
 from t4t_ar.cli_run import add_run_parsers, cmd_demo, cmd_run
 from t4t_ar.sources import SOURCE_HELP
-from t4t_ar.text import terminal_safe
+from t4t_ar.text import shortened, terminal_safe
 
 if TYPE_CHECKING:
     from t4t_ar.record import RecordingReader
@@ -46,6 +47,7 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The whole command line of t4t-ar."""
     parser = _Parser(prog="t4t-ar", description="Transparent-object overlays for low vision, on Trans4Trans.")
+    parser.add_argument("--version", action="version", version=f"t4t-ar {__version__}")
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
 
     model = commands.add_parser("model", help="inspect and export the Trans4Trans model")
@@ -396,8 +398,14 @@ def _describe_recording(info) -> str:
     if info.intrinsics is not None:
         k = info.intrinsics
         lines.append(f"  resolution  {info.width}x{info.height}; fx {k.fx:.1f}, fy {k.fy:.1f}, cx {k.cx:.1f}, cy {k.cy:.1f}")
-    if "source" in info.metadata:
-        lines.append(f"  source      {info.metadata['source']}")
+    for key, name in (("source", "source"), ("software", "made by"), ("segmenter", "segmenter"),
+                      ("palette", "palette")):
+        if key in info.metadata:  # one line each: a newline from the file is shown, not obeyed
+            lines.append(f"  {name:<11} {terminal_safe(shortened(info.metadata[key]))}")
+    if "weights" in info.metadata:
+        digest = terminal_safe(info.metadata.get("weights_sha256", "")[:12])
+        lines.append(f"  weights     {terminal_safe(shortened(info.metadata['weights']))}" +
+                     (f" (sha256 {digest}…)" if digest else ""))
     lines.append(f"  labels      {', '.join(info.labels) if info.labels else 'none'}")
     lines.append(f"  guidance    {'yes' if info.has_guidance else 'no'}; audio {'yes' if info.has_audio else 'no'}")
     if info.recovered:

@@ -132,7 +132,7 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
     pipeline = Pipeline(segmenter, OverlayRenderer(palette), guidance, options,
                         warn=lambda text: tqdm.write(f"t4t-ar: warning: {text}", file=sys.stderr))
     metadata = {"source": source.description, "segmenter": segmenter.description, "palette": palette.name,
-                "command": "t4t-ar " + " ".join(sys.argv[1:])}
+                "command": "t4t-ar " + " ".join(sys.argv[1:])} | _weights_metadata(args)
     bar = _LazyBar(total=source.length, unit="frame", desc=output.name, file=sys.stderr, disable=args.json)
     live = LiveView(args, palette, source.description) if args.view else None
 
@@ -170,6 +170,16 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
     if live is not None:
         live.play_back(output)
     return 0
+
+
+def _weights_metadata(args: argparse.Namespace) -> dict[str, str]:
+    """The weights a network segmenter ran with, by file name and SHA-256 (nothing for the oracle)."""
+    from t4t_ar.model.weights import file_sha256, resolve_weights
+
+    if args.segmenter == "oracle":
+        return {}
+    weights = resolve_weights(args.weights)
+    return {"weights": weights.name, "weights_sha256": file_sha256(weights)}
 
 
 class LiveView:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import subprocess
 
@@ -12,7 +13,9 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from cli_runner import SCRIPT, assert_user_error, interrupted, t4t_ar
+from t4t_ar import __version__
 from t4t_ar.classes import OVERLAY_CLASSES
+from t4t_ar.model.weights import DEMO_WEIGHTS, file_sha256
 from t4t_ar.perception.fusion import read_ply
 from t4t_ar.record import RecordingReader
 from t4t_ar.record.events import decode_audio, decode_event
@@ -118,6 +121,18 @@ def test_a_run_with_the_demo_weights_on_onnxruntime(tmp_path):
     assert [origin["reprojected"] for origin in origins] == [False, True] * 4
     assert origins[7]["age_ns"] == source.frame(7).timestamp_ns - source.frame(6).timestamp_ns
     _rerun_check(out)
+    # The recording names what made it: t4t-ar's version, the weights and their hash, the palette.
+    metadata = json.loads(t4t_ar("info", str(out), "--json").stdout)["metadata"]
+    assert metadata["software"] == f"t4t-ar {__version__}" and metadata["palette"] == "high-contrast"
+    assert metadata["weights"] == DEMO_WEIGHTS.name and metadata["weights_sha256"] == file_sha256(DEMO_WEIGHTS)
+    described = t4t_ar("info", str(out)).stdout
+    assert f"weights     {DEMO_WEIGHTS.name} (sha256 {file_sha256(DEMO_WEIGHTS)[:12]}…)" in described
+    assert f"made by     t4t-ar {__version__}" in described and "palette     high-contrast" in described
+
+
+def test_version_is_the_installed_distributions():
+    result = t4t_ar("--version")
+    assert result.returncode == 0 and result.stdout.strip() == f"t4t-ar {importlib.metadata.version('t4t-ar')}"
 
 
 def test_realtime_plays_a_recording_at_its_clock_and_drops_what_it_cannot_keep_up_with(oracle_run, tmp_path):

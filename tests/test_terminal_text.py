@@ -35,13 +35,15 @@ def test_markdown_safe_leaves_no_markup():
 def test_info_shows_hostile_metadata_visibly(tmp_path):
     path = tmp_path / "walk.mcap"
     camera = CameraIntrinsics.realsense_d435(64, 48)
-    with RecordingWriter(path, metadata={"source": HOSTILE}) as writer:
+    forged = "x\n  checked     all 1 frames read"  # a line of its own, were the newline obeyed
+    with RecordingWriter(path, metadata={"source": HOSTILE, "segmenter": forged}) as writer:
         writer.write_frame(RGBDFrame(rgb=np.zeros((48, 64, 3), np.uint8), depth=np.ones((48, 64), np.float32),
                                      intrinsics=camera, timestamp_ns=1))
     result = t4t_ar("info", str(path))
     assert result.returncode == 0, result.stderr
     assert _no_control_characters(result.stdout)
     assert "\\x1b]0;owned\\x07" in result.stdout
+    assert "segmenter   x\\x0a  checked" in result.stdout and "\n  checked     all 1" not in result.stdout
 
 
 def _palette_with(tmp_path, name: str, field: str, value: str):
