@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 from t4t_ar.cli_view import add_server_options
 from t4t_ar.sources import SOURCE_HELP, SYNTHETIC_PREFIX
+from t4t_ar.text import plural
 
 DEMO_SCENE = "corridor-glass-door"
 DEMO_FRAMES = 150
@@ -47,7 +49,7 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
                         help="run weights known to be untrained (an export of --weights random, ImageNet encoder "
                              "weights alone)")
     parser.add_argument("--palette", default="high-contrast", help="overlay palette name or file")
-    parser.add_argument("--interval", type=float, default=2.0, help="seconds between announcements (default: 2)")
+    parser.add_argument("--interval", type=_seconds, default=2.0, help="seconds between announcements (default: 2)")
     parser.add_argument("--segment-every", type=_every, default=None, metavar="auto|K",
                         help="auto (default): the network runs in its own worker on the newest frame whenever it is "
                              "free, and frames in between get its labels reprojected (which frames it sees depends "
@@ -63,6 +65,17 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--view", action="store_true",
                         help="watch the run in the browser as it goes, then play the recording back there")
     add_server_options(parser)
+
+
+def _seconds(text: str) -> float:
+    """--interval: a positive number of seconds."""
+    try:
+        seconds = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (seconds > 0 and math.isfinite(seconds)):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive number of seconds")
+    return seconds
 
 
 def _every(text: str) -> int | None:
@@ -258,16 +271,16 @@ def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Pa
     """The end-of-run summary: frames, time per stage, what was said, and how to view it."""
     from t4t_ar.pipeline import STAGES
 
-    lines = [f"wrote {output}: {summary.frames} frames from {source} in {summary.wall_s:.1f} s",
-             f"  segmenter   {segmenter}; {summary.segmented} frames segmented, {summary.reprojected} drawn from "
-             "reprojected labels"]
+    lines = [f"wrote {output}: {plural(summary.frames, 'frame')} from {source} in {summary.wall_s:.1f} s",
+             f"  segmenter   {segmenter}; {plural(summary.segmented, 'frame')} segmented, {summary.reprojected} drawn "
+             "from reprojected labels"]
     if summary.skipped:
-        lines.append(f"  skipped     {len(summary.skipped)} frames (first: {summary.skipped[0]})")
+        lines.append(f"  skipped     {plural(len(summary.skipped), 'frame')} (first: {summary.skipped[0]})")
     times = ", ".join(f"{stage} {summary.mean_ms(stage):.1f}" for stage in STAGES)
     lines.append(f"  ms a frame  {times}; all but the network {summary.per_frame_ms():.1f}")
     figures = summary.as_dict()
     if summary.realtime:
-        lines.append(f"  real time   {summary.dropped} frames dropped to keep up; the network ran "
+        lines.append(f"  real time   {plural(summary.dropped, 'frame')} dropped to keep up; the network ran "
                      f"{figures['segmentation_fps'] or 0:.1f} times a second")
     if figures["latency_ms"]:
         lines.append(f"  latency     capture to overlay {figures['latency_ms']['median']:.0f} ms median, "
@@ -277,7 +290,8 @@ def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Pa
         lines.append(f"  warnings    glass warning audio ready {1000 * max(summary.warning_audio_s):.0f} ms after "
                      "its frame at most")
     spoken, vibrations = summary.events.get("speech", 0), summary.events.get("vibration", 0)
-    lines.append(f"  guidance    {spoken} spoken, {vibrations} vibrations; {summary.audio_clips} audio clips")
+    lines.append(f"  guidance    {spoken} spoken, {plural(vibrations, 'vibration')}; "
+                 f"{plural(summary.audio_clips, 'audio clip')}")
     for text in summary.spoken[:8]:
         lines.append(f"              \"{text}\"")
     if len(summary.spoken) > 8:

@@ -49,3 +49,8 @@ def html_safe(text: object, limit: int = MAX_SHOWN_CHARS) -> str:
     """`text` as literal characters in HTML, quotes included (safe in an attribute too): control characters
     shown, at most `limit` characters."""
     return html.escape(terminal_safe(shortened(text, limit)), quote=True)
+
+
+def plural(count: int, noun: str, nouns: str | None = None) -> str:
+    """'1 frame', '2 frames' (`nouns` for an irregular plural)."""
+    return f"{count} {noun if count == 1 else nouns or noun + 's'}"

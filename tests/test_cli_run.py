@@ -269,3 +269,14 @@ def test_the_demo_walks_to_the_glass_door_and_says_how_to_view_it(tmp_path):
     assert "demo weights trained on synthetic scenes" in result.stdout
     assert "glass door" in result.stdout
     _rerun_check(out)
+
+
+@pytest.mark.parametrize("interval, says", [("-1", "must be a positive number of seconds"),
+                                            ("soon", "is not a number of seconds"),
+                                            ("nan", "must be a positive number of seconds")])
+def test_a_bad_interval_is_one_line_naming_the_option(tmp_path, interval, says):
+    out = tmp_path / "never.mcap"
+    result = t4t_ar("run", "synthetic:corridor-glass-door", "--frames", "2", "--segmenter", "oracle",
+                    "--interval", interval, "-o", str(out))
+    assert_user_error(result, "--interval", says)
+    assert not out.exists()

@@ -77,3 +77,11 @@ def test_an_error_about_a_hostile_file_is_one_visible_line(tmp_path):
     result = t4t_ar("palette", "check", str(path))
     assert_user_error(result, "odd\\x1b[2J.toml", "not valid TOML")
     assert _no_control_characters(result.stderr)
+
+
+def test_counts_read_in_plain_english():
+    from t4t_ar.text import plural
+
+    assert [plural(n, "frame") for n in (0, 1, 2)] == ["0 frames", "1 frame", "2 frames"]
+    assert plural(1, "vibration") == "1 vibration" and plural(3, "audio clip") == "3 audio clips"
+    assert plural(2, "glass", "glasses") == "2 glasses"
