@@ -32,6 +32,10 @@ class _Parser(argparse.ArgumentParser):
     """argparse that reports a bad command line in one line."""
 
     def error(self, message: str) -> NoReturn:
+        missing = message.removeprefix("the following arguments are required: {")
+        if missing != message:  # a command group given without its command, e.g. `t4t-ar palette`
+            *first, last = missing.split("}")[0].split(",")
+            message = f"say which: {', '.join(first)} or {last}"
         self.exit(USER_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
@@ -51,7 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", parser_class=_Parser)
 
     model = commands.add_parser("model", help="inspect and export the Trans4Trans model")
-    model_commands = model.add_subparsers(dest="model_command", parser_class=_Parser, required=True)
+    model_commands = model.add_subparsers(dest="model_command", parser_class=_Parser, required=True,
+                                          metavar="{info,export}")
     info = model_commands.add_parser("info", help="parameters and GFLOPs (the paper's accounting and the full count)")
     _add_model_arguments(info)
     info.add_argument("--json", action="store_true", help="print JSON")
@@ -88,7 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_output_options(synth)
 
     palette = commands.add_parser("palette", help="list, check and preview contrast palettes")
-    palette_commands = palette.add_subparsers(dest="palette_command", parser_class=_Parser, required=True)
+    palette_commands = palette.add_subparsers(dest="palette_command", parser_class=_Parser, required=True,
+                                              metavar="{list,check,preview}")
     palette_commands.add_parser("list", help="the bundled palettes and whom each serves")
     check = palette_commands.add_parser("check", help="contrast on indoor backgrounds and glass classes under CVD")
     check.add_argument("palettes", metavar="FILE", nargs="+", help="palette files or bundled palette names")
