@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "bundled demo weights, in their own variant and heads); 'random': an untrained network, "
                         "marked as such")
     export.add_argument("-o", "--output", required=True, help="the .onnx file to write")
+    export.add_argument("--force", action="store_true", help="replace the file if it exists")
 
     bench = commands.add_parser("bench", help="time the model on this machine's backends and precision variants",
                                 conflict_handler="resolve")
@@ -108,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     preview.add_argument("--general-labels", help="general-head label PNG for an image")
     preview.add_argument("--frame", type=int, help="frame of a recording (default: the middle one)")
     preview.add_argument("-o", "--output", required=True, help="the .png to write")
+    preview.add_argument("--force", action="store_true", help="replace the file if it exists")
 
     train = commands.add_parser("train", help="train Trans4Trans (the paper's recipe); torchrun -m t4t_ar for DDP")
     train.add_argument("config", metavar="CONFIG", help="a bundled configuration name (e.g. synthetic-demo, "
@@ -202,9 +204,10 @@ def cmd_model_info(args: argparse.Namespace) -> None:
 def cmd_model_export(args: argparse.Namespace) -> None:
     from t4t_ar.model.onnx import export_onnx
 
+    output = new_output(args.output, ".onnx", "the model", args.force, [args.weights])
     model, trained = _export_model(args)
     print(f"exporting Trans4Trans-{model.variant} ({', '.join(model.head_names)}) at {args.size}...", file=sys.stderr)
-    path = export_onnx(model, args.output, args.size, trained)
+    path = export_onnx(model, output, args.size, trained)
     print(f"wrote {path} (input 'image' 1x3x{args.size}x{args.size}; outputs {', '.join(model.head_names)})")
 
 
@@ -332,6 +335,20 @@ def report_damage(recording, since_open: bool = False) -> None:
     report = None if damage_report is None else damage_report(since_open)
     if report is not None:
         print(f"t4t-ar: warning: {terminal_safe(report)}", file=sys.stderr)
+
+
+def new_output(name: str, suffix: str, what: str, force: bool, inputs: Sequence[str | Path | None] = ()) -> Path:
+    """A file a command may write: its name ends in `suffix`, it is none of `inputs`, and it replaces a file only
+    with --force."""
+    from t4t_ar.outputs import refuse_overwriting_inputs
+
+    output = Path(name)
+    if output.suffix.lower() != suffix:
+        raise UserError(f"{output}: {what} is written as {suffix[1:].upper()}; give a name ending in {suffix}")
+    refuse_overwriting_inputs([output], inputs)
+    if output.exists() and not force:
+        raise UserError(f"{output}: already exists (pass --force to replace it)")
+    return output
 
 
 def recording_path(name: str, force: bool, inputs: Sequence[str | Path | None] = ()) -> Path:
@@ -496,9 +513,8 @@ def cmd_palette_preview(args: argparse.Namespace) -> None:
     from t4t_ar.render.preview import preview_sheet
 
     palette = load_palette(args.palette)
-    output = Path(args.output)
-    if output.suffix.lower() != ".png":
-        raise UserError(f"{output}: the preview is a PNG; give a name ending in .png")
+    output = new_output(args.output, ".png", "the preview", args.force,
+                        [args.palette, args.input, args.labels, args.general_labels])
     rgb, labels, depth = _preview_input(args)
     sheet = preview_sheet(rgb, labels, palette, depth)
     if not cv2.imwrite(str(output), sheet[:, :, ::-1]):

@@ -55,6 +55,7 @@ def test_the_default_run_is_the_demo_and_replaces_no_file(tmp_path):
         (["bench", "--size", "320x256x2"], ["--size 320x256x2", "expected WIDTHxHEIGHT or one side"]),
         (["bench", "--size", "-512"], ["--size -512", "expected WIDTHxHEIGHT or one side"]),
         (["model", "export"], ["-o/--output"]),
+        (["model", "export", "-o", "model.txt"], ["model.txt", "ending in .onnx"]),
         (["palette"], ["t4t-ar palette: error: say which: list, check or preview"]),
         (["model"], ["t4t-ar model: error: say which: info or export"]),
     ],

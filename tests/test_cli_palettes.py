@@ -66,8 +66,19 @@ def test_preview_of_an_image_with_its_trans10k_mask(tmp_path):
     out = tmp_path / "door.png"
     result = t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"), "-o", str(out))
     assert result.returncode == 0, result.stderr and out.is_file()
+    before = out.read_bytes()
+    assert_user_error(t4t_ar("palette", "preview", "cvd-safe", str(tmp_path / "images/door.jpg"), "-o", str(out)),
+                      "door.png", "already exists", "--force")
+    assert out.read_bytes() == before
+    again = t4t_ar("palette", "preview", "cvd-safe", str(tmp_path / "images/door.jpg"), "-o", str(out), "--force")
+    assert again.returncode == 0, again.stderr and out.read_bytes() != before
+    assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"),
+                             "-o", str(tmp_path / "images/door.jpg")), "door.jpg")  # never over its own input
+    assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"),
+                             "-o", str(tmp_path / "door.jpeg")), "door.jpeg", "ending in .png")
+    other = tmp_path / "other.png"
     (tmp_path / "masks_12/door_mask.png").unlink()
-    assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"), "-o", str(out)),
+    assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"), "-o", str(other)),
                       "door.jpg", "--labels")
-    assert_user_error(t4t_ar("palette", "preview", "high-contrast", SAMPLE, "--frame", "999", "-o", str(out)),
+    assert_user_error(t4t_ar("palette", "preview", "high-contrast", SAMPLE, "--frame", "999", "-o", str(other)),
                       "--frame 999")
