@@ -81,9 +81,9 @@ def unproject(pixel: tuple[float, float], depth: float, rotation: np.ndarray, po
 
 def layout(labels: list[EventLabel], camera: viser.CameraHandle) -> list[tuple[PlacedLabel, np.ndarray]]:
     """The labels placed on this camera's screen, each with the world position of its box's centre."""
-    rotation, position, focal, width, height = camera_view(camera)
     if not labels:
         return []
+    rotation, position, focal, width, height = camera_view(camera)
     pixels, depths = project(np.array([label.position for label in labels]), rotation, position, focal, width,
                              height)
     requests, depth_of = [], {}
@@ -151,6 +151,9 @@ class EventLabels:
             except AssertionError:  # the page has not sent its camera yet; its first camera message lays it out
                 return
             self._laid_out_at[client.client_id] = time.monotonic()
+            if not placed and not self._names.get(client.client_id):
+                self.placed[client.client_id] = []
+                return  # nothing shown and nothing to show: this page is not written to at all
             with client.atomic():
                 for name in self._names.get(client.client_id, []):
                     client.scene.remove_by_name(name)
