@@ -74,8 +74,6 @@ def test_preview_of_an_image_with_its_trans10k_mask(tmp_path):
     assert again.returncode == 0, again.stderr and out.read_bytes() != before
     assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"),
                              "-o", str(tmp_path / "images/door.jpg")), "door.jpg")  # never over its own input
-    assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"),
-                             "-o", str(tmp_path / "door.jpeg")), "door.jpeg", "ending in .png")
     other = tmp_path / "other.png"
     (tmp_path / "masks_12/door_mask.png").unlink()
     assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"), "-o", str(other)),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import importlib.metadata
 import json
 import subprocess
@@ -15,6 +16,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from cli_runner import SCRIPT, assert_user_error, interrupted, t4t_ar
 from t4t_ar import __version__
 from t4t_ar.classes import OVERLAY_CLASSES
+from t4t_ar.cli_run import _seconds
 from t4t_ar.model.weights import DEMO_WEIGHTS, file_sha256
 from t4t_ar.perception.fusion import read_ply
 from t4t_ar.record import RecordingReader
@@ -271,12 +273,13 @@ def test_the_demo_walks_to_the_glass_door_and_says_how_to_view_it(tmp_path):
     _rerun_check(out)
 
 
-@pytest.mark.parametrize("interval, says", [("-1", "must be a positive number of seconds"),
-                                            ("soon", "is not a number of seconds"),
-                                            ("nan", "must be a positive number of seconds")])
-def test_a_bad_interval_is_one_line_naming_the_option(tmp_path, interval, says):
+def test_a_bad_interval_is_one_line_naming_the_option(tmp_path):
     out = tmp_path / "never.mcap"
     result = t4t_ar("run", "synthetic:corridor-glass-door", "--frames", "2", "--segmenter", "oracle",
-                    "--interval", interval, "-o", str(out))
-    assert_user_error(result, "--interval", says)
+                    "--interval", "-1", "-o", str(out))
+    assert_user_error(result, "--interval", "must be a positive number of seconds")
     assert not out.exists()
+    for text, says in (("soon", "is not a number of seconds"), ("nan", "must be a positive"), ("inf", "positive")):
+        with pytest.raises(argparse.ArgumentTypeError, match=says):
+            _seconds(text)
+    assert _seconds("0.5") == 0.5

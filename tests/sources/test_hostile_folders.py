@@ -121,7 +121,7 @@ def test_a_run_skips_a_forged_frame_with_one_warning(tmp_path):
     result, peak_mb = t4t_ar_peak("run", str(folder), "--segmenter", "oracle", "-o", str(tmp_path / "out.mcap"))
     assert_one_line(result, 0, "frame 1 skipped", "color/00001.jpg", "30000x30000")
     assert_within_memory(peak_mb)
-    assert "skipped     1 frames" in result.stdout
+    assert "skipped     1 frame (first: frame 1" in result.stdout
 
 
 def test_a_forged_jpeg_in_a_tum_folder_is_one_line(tmp_path):
