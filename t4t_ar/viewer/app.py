@@ -166,6 +166,13 @@ def map_sample(cloud: PointCloud, limit: int = MAX_MAP_POINTS) -> PointCloud:
     return PointCloud(cloud.points[keep], cloud.colours[keep], cloud.labels[keep])
 
 
+def status_html(title: str, rest: str, second_line: str = "", alternative: bool = False) -> str:
+    """The status line: `title` in bold, then `rest` (both HTML already), an optional second line; `alternative`
+    marks it as the text alternative of the view, which viewer.js reads to screen readers."""
+    first = f'<p{" data-t4t-status" if alternative else ""}><strong>{title}</strong> {rest}</p>'
+    return f'<div class="t4t-ar-status">{first}' + (f"<p>{second_line}</p>" if second_line else "") + "</div>"
+
+
 def on_screen(scene: FrameScene) -> list[str]:
     """What the frame shows that matters, in words: each glass surface with its distance and clock direction."""
     if scene.analysis is None:
@@ -461,8 +468,7 @@ class Viewer:
         try:
             scene = target if isinstance(target, FrameScene) else self.feed.scene(target)
         except Exception as error:  # a damaged frame is reported on the page, not fatal
-            self.status.content = (f'<div class="t4t-ar-status"><p><strong>Frame {target + 1} cannot be read:</strong> '
-                                   f'{html_safe(error)}</p></div>')
+            self.status.content = status_html(f"Frame {target + 1} cannot be read:", html_safe(error))
             return
         start = time.perf_counter()
         self._draw(scene)
@@ -479,8 +485,7 @@ class Viewer:
             # One line on the terminal; the traceback only for whoever turns on debug logging.
             log.error("t4t-ar: a frame was not drawn (%s); the viewer goes on", terminal_safe(kind))
             log.debug("the frame's traceback", exc_info=error)
-        self.status.content = (f'<div class="t4t-ar-status"><p><strong>A frame was not drawn:</strong> '
-                               f'{html_safe(kind)}</p></div>')
+        self.status.content = status_html("A frame was not drawn:", html_safe(kind))
 
     def _draw(self, scene: FrameScene) -> None:
         self.drawn = scene
@@ -597,8 +602,7 @@ class Viewer:
         total = (times[-1] - times[0]) / 1e9 if times else 0.0
         frame = f"Frame {scene.index + 1} of {max(len(self.feed), scene.index + 1)}"
         seen = " · ".join(html_safe(part) for part in on_screen(scene))
-        return (f'<div class="t4t-ar-status"><p data-t4t-status><strong>{frame}</strong> · {seen}</p>'
-                f'<p>{seconds:.1f} s of {total:.1f} s</p></div>')
+        return status_html(frame, f"· {seen}", f"{seconds:.1f} s of {total:.1f} s", alternative=True)
 
     # --- cameras ------------------------------------------------------------------------------------------------
 
