@@ -19,7 +19,7 @@ import sys
 
 from tqdm import tqdm
 
-from t4t_ar.perception.segmenter import open_segmenter
+from t4t_ar.perception.backends import open_segmenter
 from t4t_ar.safety import RunResult, pick_scenarios, run_trials, summarise
 from t4t_ar.train.synthetic_data import HELD_OUT_SEED
 

@@ -28,7 +28,8 @@ from tqdm import tqdm
 from t4t_ar.bench import peak_rss_mb
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.model.preprocess import model_input
-from t4t_ar.perception.segmenter import OracleSegmenter, open_segmenter
+from t4t_ar.perception.backends import open_segmenter
+from t4t_ar.perception.segmenter import OracleSegmenter
 from t4t_ar.perception.speech import Speaker, SpeechQueue
 
 from t4t_ar.pipeline import STAGES, Pipeline, PipelineOptions, run

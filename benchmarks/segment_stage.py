@@ -24,7 +24,7 @@ from t4t_ar.classes import HEAD_CLASSES
 from t4t_ar.model.preprocess import model_input
 from t4t_ar.perception.backends import offered_variants
 from t4t_ar.perception.segmentation import STUFF, from_logits
-from t4t_ar.perception.segmenter import open_segmenter
+from t4t_ar.perception.backends import open_segmenter
 from t4t_ar.sources.synthetic import SyntheticSource
 
 SCENES = ("corridor-glass-door", "office-windows", "kitchen-glassware")

@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "viewer")
 
 from browser import CHROMIUM_ARGS, browser_page, colour_share, find_chromium  # noqa: E402
 
-from t4t_ar.cli_view import open_recording, start_server  # noqa: E402
+from t4t_ar.viewer.serving import open_recording, start_server  # noqa: E402
 from t4t_ar.record import RecordingReader  # noqa: E402
 from t4t_ar.render.palette import load_palette  # noqa: E402
 

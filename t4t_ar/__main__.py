@@ -2,6 +2,6 @@
 
 import sys
 
-from t4t_ar.cli import main
+from t4t_ar.cli.main import main
 
 sys.exit(main())

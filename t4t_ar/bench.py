@@ -21,6 +21,7 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
+from t4t_ar.errors import UserError
 from t4t_ar.model.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from t4t_ar.model.complexity import full_flops
 from t4t_ar.model.trans4trans import Trans4Trans
@@ -155,7 +156,7 @@ def resolve_backends(name: str) -> tuple[str, ...]:
     if name == "all":
         return offered_variants()
     if name not in BACKENDS:
-        raise ValueError(f"unknown backend {name!r}; valid: torch, onnxruntime, all, or a precision variant: "
+        raise UserError(f"unknown backend {name!r}; valid: torch, onnxruntime, all, or a precision variant: "
                          f"{', '.join(BACKENDS[2:])}")
     return (name,)
 

@@ -12,13 +12,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.errors import UserError
 
 MAX_FOCAL_RATIO = 4.0
 """fx and fy differ by at most this factor: real pixels are near square, and a wild ratio would make the
 pictures drawn for the camera (the wearer view's padding) enormous."""
 
 
-class FrameError(ValueError):
+class FrameError(UserError, ValueError):
     """A frame, its intrinsics or its pose is malformed; the message says what is wrong."""
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import struct
 
+from t4t_ar.errors import UserError
+
 MAX_IMAGE_PIXELS = 40_000_000
 """The most pixels an image may have to be decoded: 8000x5000, 120 MB as RGB; far beyond any depth camera."""
 
@@ -23,7 +25,7 @@ _JPEG_NO_FRAME = frozenset({0xD9, 0xDA})
 """End of image and start of scan: no frame header can follow before them."""
 
 
-class ImageHeaderError(ValueError):
+class ImageHeaderError(UserError, ValueError):
     """An image whose header is missing or unreadable, or declares a size that may not be decoded."""
 
 

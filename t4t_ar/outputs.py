@@ -18,6 +18,7 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from t4t_ar.errors import UserError
 from t4t_ar.text import terminal_safe
 
 if TYPE_CHECKING:
@@ -58,8 +59,6 @@ def source_inputs(spec: str) -> list[Path]:
 def refuse_overwriting_inputs(outputs: Iterable[Path | None], inputs: Iterable[str | Path | None]) -> None:
     """One UserError if writing an output would change an input: the same file (a link to it too), its temporary
     file, or a file an input folder reads. Not even --force writes over an input."""
-    from t4t_ar.cli import UserError
-
     sources = [Path(name) for name in inputs if name is not None and Path(name).exists()]
     for output in (path for path in outputs if path is not None):
         for source in sources:
@@ -160,8 +159,6 @@ def _keep(writer: RecordingWriter, path: Path, target: Path, partial: Path) -> s
 
 def _saying_kept(error: BaseException, writer: RecordingWriter, kept: str) -> BaseException:
     """The exception to end with, saying `kept`: one the command line prints in one line, else `error` itself."""
-    from t4t_ar.cli import UserError
-
     if isinstance(error, KeyboardInterrupt):
         return KeyboardInterrupt(kept)
     if writer.failure is not None:
@@ -171,7 +168,7 @@ def _saying_kept(error: BaseException, writer: RecordingWriter, kept: str) -> Ba
     if isinstance(error, OSError) and error.strerror:
         where = f"{error.filename}: " if error.filename else ""
         return UserError(f"{where}{error.strerror}; {kept}")
-    if isinstance(error, (UserError, ValueError)):
+    if isinstance(error, UserError):
         return UserError(f"{error}; {kept}")
     print(f"t4t-ar: {kept}", file=sys.stderr)
     return error

@@ -379,7 +379,7 @@ def frames_of(source, pipeline: Pipeline, realtime: bool = False) -> Iterable[RG
     from t4t_ar.sources.base import SourceError
     from t4t_ar.sources.folder import FolderSource
     from t4t_ar.sources.realtime import RealtimePlayback
-    from t4t_ar.sources.recording import RecordingSource
+    from t4t_ar.record.replay import RecordingSource
 
     def skipped(index: int, error: SourceError) -> None:
         pipeline.summary.skipped.append(f"frame {index}: {error}")

@@ -14,7 +14,7 @@ SCRIPT = Path(sys.executable).with_name("t4t-ar")
 
 def t4t_ar(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
     """The finished process of `t4t-ar ARGS`."""
-    command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar.cli"]
+    command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar"]
     return subprocess.run(command + list(args), capture_output=True, text=True, timeout=timeout)
 
 
@@ -27,7 +27,7 @@ _MEASURED = ("import resource, subprocess, sys; code = subprocess.call(sys.argv[
 
 def t4t_ar_peak(*args: str, timeout: float = 300) -> tuple[subprocess.CompletedProcess, float]:
     """The finished process of `t4t-ar ARGS` and its peak resident memory in MB, from the kernel's rusage of it."""
-    command = ([str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar.cli"]) + list(args)
+    command = ([str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar"]) + list(args)
     with tempfile.TemporaryDirectory() as folder:
         peak_file = Path(folder) / "peak_kb"
         result = subprocess.run([sys.executable, "-c", _MEASURED, str(peak_file), *command], capture_output=True,

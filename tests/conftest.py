@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -11,6 +13,9 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 
 from official_reference import official_layout, random_state  # noqa: E402
+
+# Palettes a test saves, and the viewer's default palette folder, go to a folder of this run, not the user's.
+os.environ["XDG_DATA_HOME"] = tempfile.mkdtemp(prefix="t4t-ar-data-")
 
 
 @pytest.fixture(scope="session")

@@ -16,7 +16,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from cli_runner import SCRIPT, assert_user_error, interrupted, t4t_ar
 from t4t_ar import __version__
 from t4t_ar.classes import OVERLAY_CLASSES
-from t4t_ar.cli_run import _seconds
+from t4t_ar.cli.common import positive_number
 from t4t_ar.model.weights import DEMO_WEIGHTS, file_sha256
 from t4t_ar.perception.fusion import read_ply
 from t4t_ar.record import RecordingReader
@@ -281,5 +281,5 @@ def test_a_bad_interval_is_one_line_naming_the_option(tmp_path):
     assert not out.exists()
     for text, says in (("soon", "is not a number of seconds"), ("nan", "must be a positive"), ("inf", "positive")):
         with pytest.raises(argparse.ArgumentTypeError, match=says):
-            _seconds(text)
-    assert _seconds("0.5") == 0.5
+            positive_number("seconds")(text)
+    assert positive_number("seconds")("0.5") == 0.5

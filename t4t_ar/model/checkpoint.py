@@ -14,6 +14,7 @@ from typing import Any
 import torch
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.model.trans4trans import VARIANTS, Trans4Trans, check_embed_dim, check_input_size, resolve_heads
 
 PROJECT_FORMAT = "t4t-ar"
@@ -36,7 +37,7 @@ RATIO_CHECKED_BYTES = 2**20
 SHOWN_KEY_CHARS = 80
 
 
-class CheckpointError(ValueError):
+class CheckpointError(UserError, ValueError):
     """A checkpoint that cannot be loaded into the model; the message names the file and why."""
 
 

@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.model.trans4trans import Trans4Trans, check_input_size
 
 INPUT_NAME = "image"
@@ -22,7 +23,7 @@ OPSET = 20  # the first opset with a Gelu operator, which onnxruntime runs as on
 METADATA_KEY = "t4t_ar"
 
 
-class OnnxModelError(ValueError):
+class OnnxModelError(UserError, ValueError):
     """An ONNX file that cannot serve as a Trans4Trans model; the message names the file."""
 
 

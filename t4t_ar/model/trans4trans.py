@@ -10,6 +10,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.model.pvt import DEPTHS, PVT
 from t4t_ar.model.tpm import TPMDecoder
 
@@ -30,20 +31,24 @@ MAX_EMBED_DIM = 256
 """The widest TPM embedding built: four times the paper's 64 (a medium dual training state stays under 1 GiB)."""
 
 
+class ModelConfigError(UserError, ValueError):
+    """A variant, heads, embedding width or input size the network cannot be built or run with."""
+
+
 def check_input_size(height: int, width: int) -> None:
-    """Raise ValueError unless both sides are multiples of 32 from 64 to 4096."""
+    """Raise ModelConfigError unless both sides are multiples of 32 from 64 to 4096."""
     if not all(side % INPUT_MULTIPLE == 0 and MIN_INPUT_SIDE <= side <= MAX_INPUT_SIDE for side in (height, width)):
-        raise ValueError(
+        raise ModelConfigError(
             f"input size {height}x{width} is not a multiple of {INPUT_MULTIPLE} from "
             f"{MIN_INPUT_SIDE} to {MAX_INPUT_SIDE} on both sides"
         )
 
 
 def check_embed_dim(embed_dim: object) -> None:
-    """Raise ValueError unless `embed_dim` is an even whole number from 2 to 256."""
+    """Raise ModelConfigError unless `embed_dim` is an even whole number from 2 to 256."""
     whole = isinstance(embed_dim, int) and not isinstance(embed_dim, bool)
     if not whole or embed_dim % 2 or not 2 <= embed_dim <= MAX_EMBED_DIM:
-        raise ValueError(f"embed_dim must be an even number from 2 to {MAX_EMBED_DIM}, got {reprlib.repr(embed_dim)}")
+        raise ModelConfigError(f"embed_dim must be an even number from 2 to {MAX_EMBED_DIM}, got {reprlib.repr(embed_dim)}")
 
 
 class Trans4Trans(nn.Module):
@@ -77,7 +82,7 @@ def resolve_heads(heads: str | Sequence[str]) -> tuple[str, ...]:
         names = tuple(heads)
     unknown = [name for name in names if name not in HEAD_CLASSES]
     if unknown or not names or len(set(names)) != len(names):
-        raise ValueError(
+        raise ModelConfigError(
             f"unknown heads {heads!r}; valid: {', '.join(HEAD_PRESETS)} or a comma list of "
             f"{', '.join(HEAD_CLASSES)}"
         )
@@ -89,6 +94,6 @@ def build_model(
 ) -> Trans4Trans:
     """Build a Trans4Trans model of variant tiny, small or medium with the named heads."""
     if variant not in VARIANTS:
-        raise ValueError(f"unknown variant {variant!r}; valid: {', '.join(VARIANTS)}")
+        raise ModelConfigError(f"unknown variant {variant!r}; valid: {', '.join(VARIANTS)}")
     check_embed_dim(embed_dim)
     return Trans4Trans(variant, resolve_heads(heads), embed_dim)

@@ -9,6 +9,7 @@ from typing import Any
 
 import torch
 
+from t4t_ar.errors import UserError
 from t4t_ar.model.checkpoint import PROJECT_FORMAT, fitted_state, load_contents, project_metadata, read_checkpoint
 from t4t_ar.model.trans4trans import Trans4Trans, build_model
 
@@ -18,14 +19,14 @@ DEMO_LABEL = "demo weights trained on synthetic scenes"
 DEFAULT_INPUT_SIZE = (512, 512)
 
 
-class NoWeightsError(ValueError):
-    """Neither `--weights` nor bundled weights: the message names both ways out."""
+class NoWeightsError(UserError, ValueError):
+    """No weights were given and this installation has no bundled ones: the message names both ways out."""
 
 
 def default_weights() -> Path:
     """The bundled demo checkpoint; NoWeightsError when this installation has none."""
     if not DEMO_WEIGHTS.is_file():
-        raise NoWeightsError(f"no weights: pass --weights CHECKPOINT, or train the demo weights into "
+        raise NoWeightsError(f"no weights: give a checkpoint, or train the demo weights into "
                              f"{DEMO_WEIGHTS} with `t4t-ar train synthetic-demo`")
     return DEMO_WEIGHTS
 

@@ -29,7 +29,10 @@ from pathlib import Path
 import numpy as np
 
 from t4t_ar.perception.segmentation import from_logits
-from t4t_ar.perception.segmenter import NetworkSegmenter, OnnxRuntimeSegmenter, onnx_cache_path, open_segmenter
+from t4t_ar.perception.segmenter import (
+    BACKENDS, NetworkSegmenter, OnnxRuntimeSegmenter, OracleSegmenter, Segmenter, SegmenterError, TorchSegmenter,
+    onnx_cache_path,
+)
 
 VARIANTS: dict[str, tuple[str, str]] = {
     "torch": ("torch", "fp32"),
@@ -223,3 +226,19 @@ def _timed(candidates: Mapping[str, NetworkSegmenter], inputs: Sequence[np.ndarr
                 if round_ == 0:
                     labels[name].append({head: logits.argmax(axis=0) for head, logits in output.items()})
     return seconds, labels
+
+
+def open_segmenter(backend: str = "auto", weights: str | Path | None = None, threads: int | None = None,
+                   allow_untrained: bool = False, cache: Path | None = None, loaded: tuple | None = None) -> Segmenter:
+    """The segmenter of `backend` (one of BACKENDS; "auto": the fastest variant that agrees with fp32 on this machine,
+    measured once and kept in `cache`) with `weights` (default: bundled); weights known to be untrained are refused
+    unless `allow_untrained`. `loaded` is (model, metadata) of `weights` when the caller has loaded them already."""
+    if backend == "oracle":
+        return OracleSegmenter()
+    if backend == "auto":
+        return open_fastest(weights, threads, allow_untrained, cache)
+    if backend in ("torch", "torch-bf16"):
+        return TorchSegmenter(weights, threads, allow_untrained, backend.partition("-")[2] or "fp32", loaded)
+    if backend == "onnxruntime":
+        return OnnxRuntimeSegmenter(weights, threads, cache, allow_untrained, loaded)
+    raise SegmenterError(f"unknown segmenter {backend!r}; choose one of {', '.join(BACKENDS)}")

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.model.preprocess import model_input
 from t4t_ar.perception.segmentation import STUFF, HeadSegmentation, Segmentation, from_logits
@@ -28,17 +29,21 @@ BACKENDS = ("auto", "onnxruntime", "torch", "torch-bf16", "oracle")
 PRECISIONS = ("fp32", "bf16")
 
 
-class SegmenterError(ValueError):
+class SegmenterError(UserError, ValueError):
     """A segmenter cannot be made or cannot segment this frame; the message says why and what to do."""
 
 
-UNTRAINED_HINT = "it would find nothing real; pass --allow-untrained to run it anyway"
+UNTRAINED_HINT = "it would find nothing real"
 
 
 def refuse_untrained(path: Path, why: str, allow_untrained: bool) -> None:
     """SegmenterError for weights that were never (or only partly) trained, unless the user allowed them."""
     if not allow_untrained:
-        raise SegmenterError(f"{path}: {why}: {UNTRAINED_HINT}")
+        raise UntrainedWeightsError(f"{path}: {why}: {UNTRAINED_HINT}")
+
+
+class UntrainedWeightsError(SegmenterError):
+    """Weights known to be untrained, refused unless the user allows them."""
 
 
 class Segmenter(ABC):
@@ -150,7 +155,7 @@ class OnnxRuntimeSegmenter(NetworkSegmenter):
                 _export(model, onnx_path, input_size(meta), trained=not meta.get("encoder_only"))
         self.session = OnnxSegmenter(onnx_path, threads)
         if not self.session.trained:
-            refuse_untrained(path, "an untrained network (exported with --weights random)", allow_untrained)
+            refuse_untrained(path, "an untrained network (exported from random weights)", allow_untrained)
         super().__init__(self.session.head_names, self.session.input_size,
                          f"onnxruntime fp32, {describe_weights(path, meta)}")
 
@@ -177,21 +182,3 @@ def default_cache() -> Path:
     """$XDG_CACHE_HOME/t4t-ar/onnx, else ~/.cache/t4t-ar/onnx."""
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "t4t-ar" / "onnx"
-
-
-def open_segmenter(backend: str = "auto", weights: str | Path | None = None, threads: int | None = None,
-                   allow_untrained: bool = False, cache: Path | None = None, loaded: tuple | None = None) -> Segmenter:
-    """The segmenter of `backend` (one of BACKENDS; "auto": the fastest variant that agrees with fp32 on this machine,
-    measured once and kept in `cache`) with `weights` (default: bundled); weights known to be untrained are refused
-    unless `allow_untrained`. `loaded` is (model, metadata) of `weights` when the caller has loaded them already."""
-    if backend == "oracle":
-        return OracleSegmenter()
-    if backend == "auto":
-        from t4t_ar.perception.backends import open_fastest
-
-        return open_fastest(weights, threads, allow_untrained, cache)
-    if backend in ("torch", "torch-bf16"):
-        return TorchSegmenter(weights, threads, allow_untrained, backend.partition("-")[2] or "fp32", loaded)
-    if backend == "onnxruntime":
-        return OnnxRuntimeSegmenter(weights, threads, cache, allow_untrained, loaded)
-    raise SegmenterError(f"unknown segmenter {backend!r}; choose one of {', '.join(BACKENDS)}")

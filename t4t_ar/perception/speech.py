@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from t4t_ar.errors import UserError
 from t4t_ar.perception.guidance import SPEECH, VIBRATION, FeedbackEvent
 
 SAMPLE_RATE = 22050
@@ -36,7 +37,7 @@ RAMP_S = 0.005
 EARCON_AMPLITUDE = 0.5
 
 
-class SpeechError(RuntimeError):
+class SpeechError(UserError, RuntimeError):
     """espeak-ng is missing, failed, or wrote something that is not 16-bit PCM WAV; one sentence says which."""
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from t4t_ar.errors import UserError
 
-class RecordingError(ValueError):
+
+class RecordingError(UserError, ValueError):
     """A recording is not MCAP, is damaged beyond recovery, or a write was malformed; one sentence says which."""

@@ -7,7 +7,12 @@ from pathlib import Path
 import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.sources.image_files import read_colour, read_labels
+
+
+class MissingLabelsError(UserError, ValueError):
+    """An image was given without the label maps an overlay is drawn from."""
 
 
 def trans10k_mask(image: Path) -> Path:
@@ -25,5 +30,5 @@ def read_image_with_labels(image: Path, transparent: str | None = None,
     labels = {head: read_labels(path, rgb.shape[:2], image, len(HEAD_CLASSES[head]))
               for head, path in paths.items() if path is not None}
     if not labels:
-        raise ValueError(f"{image}: an image needs its labels; pass --labels MASK.png (class indices, 8-bit)")
+        raise MissingLabelsError(f"{image}: an image needs its labels, a PNG of class indices (8-bit)")
     return rgb, labels

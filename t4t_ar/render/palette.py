@@ -13,6 +13,7 @@ on both sides of the outline so that it stands out from light and dark surroundi
 
 from __future__ import annotations
 
+import os
 import re
 import reprlib
 import tomllib
@@ -22,10 +23,14 @@ from pathlib import Path
 import tomli_w
 
 from t4t_ar.classes import OVERLAY_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.render.contrast import DISPLAY_MODELS
 
-PALETTE_DIR = Path(__file__).resolve().parents[2] / "palettes"
-"""The bundled palettes, and where clinicians save theirs."""
+# palettes/ at the top of the repository is the bundled palettes' one source. t4t_ar/render/palettes is a relative
+# symlink to it, committed as such: a checkout (editable install included) reads the files through it, and the
+# wheel build copies the files it points at into the package, so an installed t4t-ar needs no checkout.
+PALETTE_DIR = (Path(__file__).resolve().parent / "palettes").resolve()
+"""The bundled palettes; read only (the viewer saves into user_palette_dir() unless given a folder)."""
 DEFAULT_PALETTE = "high-contrast"
 BUNDLED_PALETTES: tuple[str, ...] = ("cvd-safe", "high-contrast", "monochrome-outline", "see-through",
                                      "trans4trans-official", "yellow-on-dark")
@@ -43,7 +48,7 @@ MAX_OUTLINE_PX = 40
 Colour = tuple[int, int, int]
 
 
-class PaletteError(ValueError):
+class PaletteError(UserError, ValueError):
     """A palette file that cannot be used; the message names the file, the field and what is allowed."""
 
 
@@ -104,20 +109,40 @@ class Palette:
 
 
 def bundled_palettes() -> list[Path]:
-    """The palette files in palettes/, by name."""
+    """The palette files in PALETTE_DIR, by name."""
     return sorted(PALETTE_DIR.glob("*.toml"))
 
 
+def user_palette_dir(create: bool = False) -> Path:
+    """The viewer's default palette folder: $XDG_DATA_HOME/t4t-ar/palettes, else ~/.local/share/t4t-ar/palettes."""
+    # Not PALETTE_DIR: installed, that lies in site-packages; in a checkout, saved files would mix with the bundled
+    # source and ship in the next wheel.
+    base = os.environ.get("XDG_DATA_HOME", "")
+    if not os.path.isabs(base):  # the XDG spec: a relative value is to be ignored
+        base = Path.home() / ".local" / "share"
+    folder = Path(base) / "t4t-ar" / "palettes"
+    if create:
+        folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def saved_palettes() -> list[Path]:
+    """The palette files saved in user_palette_dir(), by name, less any that a bundled palette's name hides."""
+    return [path for path in sorted(user_palette_dir().glob("*.toml")) if path.stem not in BUNDLED_PALETTES]
+
+
 def find_palette(name_or_path: str) -> Path:
-    """The file of a bundled palette's name, or the path given."""
+    """The file of a bundled or saved palette's name (bundled first), or the path given."""
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.exists():
         return path
-    bundled = PALETTE_DIR / f"{name_or_path}.toml"
-    if bundled.is_file():
-        return bundled
+    for folder in (PALETTE_DIR, user_palette_dir()):
+        named = folder / f"{name_or_path}.toml"
+        if named.is_file():
+            return named
     names = ", ".join(p.stem for p in bundled_palettes())
-    raise PaletteError(f"{name_or_path}: no such palette file or bundled palette (bundled: {names})")
+    raise PaletteError(f"{name_or_path}: no such palette file or bundled palette (bundled: {names}), nor one saved "
+                       f"in {user_palette_dir()}")
 
 
 def load_palette(name_or_path: str | Path = DEFAULT_PALETTE) -> Palette:

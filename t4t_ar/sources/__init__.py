@@ -1,10 +1,10 @@
-"""Sources of RGB-D frames, chosen by one string: a folder, an .mcap file, synthetic:SCENE or realsense."""
+"""Sources of RGB-D frames: folders, synthetic scenes and the RealSense (`t4t_ar.source_names.open_source` opens
+one by name, recordings too)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from itertools import islice
-from pathlib import Path
 
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.sources.base import FrameSource, SourceError
@@ -45,49 +45,4 @@ class LimitedSource(FrameSource):
         self.source.close()
 
 
-def open_source(
-    spec: str,
-    *,
-    frames: int | None = None,
-    seed: int = 0,
-    depth_scale: float | None = None,
-    glass_depth: str = "through",
-    size: tuple[int, int] = (640, 480),
-) -> FrameSource:
-    """The source named by `spec`; `frames` is the length of a synthetic walk and a maximum for the others.
-
-    `seed`, `glass_depth` and `size` (width, height) apply to synthetic scenes, `depth_scale` to folders.
-    """
-    if frames is not None and frames < 1:
-        raise SourceError(f"--frames {frames} must be at least 1")
-    if spec.startswith(SYNTHETIC_PREFIX):
-        from t4t_ar.sources.synthetic import SyntheticSource
-
-        return SyntheticSource(spec[len(SYNTHETIC_PREFIX):], frames=frames or 90, seed=seed, glass_depth=glass_depth,
-                               width=size[0], height=size[1])
-    source = _open_other(spec, depth_scale)
-    return source if frames is None else LimitedSource(source, frames)
-
-
-def _open_other(spec: str, depth_scale: float | None) -> FrameSource:
-    if spec == "realsense":
-        from t4t_ar.sources.realsense import RealSenseSource
-
-        return RealSenseSource()
-    path = Path(spec)
-    if path.suffix.lower() == ".mcap":
-        if not path.is_file():
-            raise SourceError(f"{path}: no such recording")
-        from t4t_ar.sources.recording import RecordingSource
-
-        return RecordingSource(path)
-    if path.is_dir():
-        from t4t_ar.sources.folder import FolderSource
-
-        return FolderSource(path, depth_scale)
-    if path.exists():
-        raise SourceError(f"{path}: not a source; expected {SOURCE_HELP}")
-    raise SourceError(f"{spec}: no such file or folder; a source is {SOURCE_HELP}")
-
-
-__all__ = ["FrameSource", "SourceError", "open_source", "SOURCE_HELP", "LimitedSource"]
+__all__ = ["FrameSource", "SourceError", "SOURCE_HELP", "SYNTHETIC_PREFIX", "LimitedSource"]

@@ -5,10 +5,11 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 
+from t4t_ar.errors import UserError
 from t4t_ar.frames import RGBDFrame
 
 
-class SourceError(ValueError):
+class SourceError(UserError, ValueError):
     """A source cannot be opened or read; the message names the file and the problem."""
 
 

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from t4t_ar.errors import UserError
 from t4t_ar.model.trans4trans import VARIANTS, check_embed_dim, check_input_size, resolve_heads
 from t4t_ar.train.class_weights import WEIGHTINGS
 from t4t_ar.train.datasets import DATASET_KINDS, STANFORD_FOLDS, TRANS10K_SPLITS
@@ -32,7 +33,7 @@ MAX_CONFIG_BYTES = 256 * 1024
 """A configuration file is read only up to this size (the bundled ones are under 2 kB)."""
 
 
-class ConfigError(ValueError):
+class ConfigError(UserError, ValueError):
     """A training configuration that cannot be used; the message names the file and the field."""
 
 
@@ -242,7 +243,7 @@ def _check(config: TrainConfig, path: Path | str) -> None:
 
 def _check_size(size: tuple[Any, ...]) -> None:
     if len(size) != 2 or not all(isinstance(side, int) and not isinstance(side, bool) for side in size):
-        raise ValueError(f"size must be one side or [height, width] in pixels, got {reprlib.repr(size)}")
+        raise ConfigError(f"size must be one side or [height, width] in pixels, got {reprlib.repr(size)}")
     check_input_size(*size)
 
 

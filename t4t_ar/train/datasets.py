@@ -24,6 +24,7 @@ import torch
 from torch.utils.data import Dataset
 
 from t4t_ar.classes import HEAD_CLASSES, STANFORD2D3D_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.model.preprocess import normalise
 from t4t_ar.sources.base import SourceError
 from t4t_ar.sources.image_files import read_colour, read_labels
@@ -39,7 +40,7 @@ DATASET_KINDS = ("trans10k", "stanford2d3d", "synthetic")
 Sample = tuple[np.ndarray, dict[str, np.ndarray]]
 
 
-class DatasetError(ValueError):
+class DatasetError(UserError, ValueError):
     """A dataset root in the wrong layout, or a label file that breaks the class range; names the path."""
 
 

@@ -27,6 +27,7 @@ import torch.nn.functional as F
 from torch.utils.data import ConcatDataset, DataLoader, Dataset, DistributedSampler
 from tqdm import tqdm
 
+from t4t_ar.errors import UserError
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.checkpoint import check_state_fits, read_checkpoint
 from t4t_ar.cpu import has_fast_bf16
@@ -52,7 +53,7 @@ LOG_FIELDS = ("iteration", "epoch", "lr", "loss", "loss_transparent", "loss_gene
               "val_mIoU_transparent", "val_mIoU_general")
 
 
-class TrainingError(ValueError):
+class TrainingError(UserError, ValueError):
     """A run that cannot start or continue (e.g. `--resume` without a state); names the file."""
 
 
@@ -93,7 +94,7 @@ def pick_device(requested: str, job: Distributed) -> torch.device:
         requested = "cuda" if torch.cuda.is_available() else "cpu"
     if requested == "cuda":
         if not torch.cuda.is_available():
-            raise TrainingError("--device cuda was asked for, but torch sees no GPU")
+            raise TrainingError("a CUDA device was asked for, but torch sees no GPU")
         return torch.device("cuda", job.local_rank)
     return torch.device("cpu")
 
@@ -265,8 +266,8 @@ class _Run:
         path = DEMO_WEIGHTS if init == INIT_DEMO else Path(init)
         if not path.is_file():
             what = "bundled demo weights" if init == INIT_DEMO else f"ImageNet PVT-{self.config.variant} weights"
-            raise TrainingError(f"{path}: the {what} this config starts from are not there; pass --init FILE, "
-                                f"or --init none to train from scratch")
+            raise TrainingError(f"{path}: the {what} this config starts from are not there; start "
+                                f"from another file (init), or from scratch (init none)")
         meta = load_checkpoint(self.model, path)
         return {"path": str(path.resolve()), "sha256": file_sha256(path)}, meta
 
@@ -306,7 +307,7 @@ class _Run:
         if self.iteration < self.total:
             self._checkpoint()
             raise KeyboardInterrupt(f"stopped after iteration {self.iteration} of {self.total}; "
-                                    f"{self.output / 'last.pt'} continues it with --resume")
+                                    f"{self.output / 'last.pt'} is kept to resume from")
         in_sync = self._replicas_in_sync()
         checkpoint = self._checkpoint(final=True, in_sync=in_sync)
         return TrainResult(checkpoint, self.iteration, images / step_seconds if step_seconds > 0 else 0.0,

@@ -18,6 +18,7 @@ import numpy as np
 from tqdm import tqdm
 
 from t4t_ar.classes import HEAD_CLASSES
+from t4t_ar.errors import UserError
 from t4t_ar.sources.synthetic import SCENES, SyntheticSource
 
 HELD_OUT_SEED = 1_000_000
@@ -25,6 +26,10 @@ HELD_OUT_SEED = 1_000_000
 WALK_FRAMES = 150
 MANIFEST = "manifest.json"
 CACHE_FORMAT = "t4t-ar synthetic cache"
+
+
+class SyntheticDataError(UserError, ValueError):
+    """Synthetic training data asked for in a way that cannot be made, or a cache that cannot be read."""
 
 
 @dataclass(frozen=True)
@@ -40,13 +45,13 @@ def plan_views(scenes: dict[str, float], walks: int, frames_per_walk: int, first
     """`walks` walks shared among `scenes` by weight, each giving `frames_per_walk` frames picked at random."""
     unknown = [name for name in scenes if name not in SCENES]
     if unknown:
-        raise ValueError(f"unknown synthetic scenes {', '.join(unknown)}; choose from {', '.join(SCENES)}")
+        raise SyntheticDataError(f"unknown synthetic scenes {', '.join(unknown)}; choose from {', '.join(SCENES)}")
     if walks < 1 or frames_per_walk < 1 or not 1 <= frames_per_walk <= WALK_FRAMES:
-        raise ValueError(f"need at least 1 walk and 1..{WALK_FRAMES} frames a walk, got {walks} and {frames_per_walk}")
+        raise SyntheticDataError(f"need at least 1 walk and 1..{WALK_FRAMES} frames a walk, got {walks} and {frames_per_walk}")
     names = sorted(scenes)
     weights = np.array([scenes[name] for name in names], dtype=float)
     if not (np.all(weights >= 0) and weights.sum() > 0):
-        raise ValueError(f"scene weights must be non-negative and not all zero, got {scenes}")
+        raise SyntheticDataError(f"scene weights must be non-negative and not all zero, got {scenes}")
     rng = np.random.default_rng(first_seed)
     counts = np.floor(weights / weights.sum() * walks).astype(int)
     counts[np.argsort(-(weights / weights.sum() * walks - counts))[: walks - counts.sum()]] += 1
@@ -111,14 +116,14 @@ def write_cache(folder: str | Path, views: Sequence[SyntheticView], width: int, 
 
 
 def read_manifest(folder: str | Path) -> dict:
-    """The manifest of a complete cache; a ValueError names what is missing."""
+    """The manifest of a complete cache; a SyntheticDataError names what is missing."""
     path = Path(folder) / MANIFEST
     if not path.is_file():
-        raise ValueError(f"{folder}: not a synthetic cache (expected {MANIFEST}; an interrupted cache has none)")
+        raise SyntheticDataError(f"{folder}: not a synthetic cache (expected {MANIFEST}; an interrupted cache has none)")
     try:
         manifest = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError):
-        raise ValueError(f"{path}: not valid JSON") from None
+        raise SyntheticDataError(f"{path}: not valid JSON") from None
     if not isinstance(manifest, dict) or manifest.get("format") != CACHE_FORMAT:
-        raise ValueError(f"{path}: not a t4t-ar synthetic cache manifest")
+        raise SyntheticDataError(f"{path}: not a t4t-ar synthetic cache manifest")
     return manifest

@@ -14,10 +14,10 @@ from t4t_ar.classes import HEAD_CLASSES
 from t4t_ar.model import weights
 from t4t_ar.model.preprocess import model_input
 from t4t_ar.model.weights import NoWeightsError
-from t4t_ar.perception.backends import choice_path, offered_variants
+from t4t_ar.perception.backends import choice_path, offered_variants, open_segmenter
 from t4t_ar.perception.segmentation import STUFF, from_logits
 from t4t_ar.perception.segmenter import (
-    OnnxRuntimeSegmenter, OracleSegmenter, SegmenterError, TorchSegmenter, onnx_cache_path, open_segmenter,
+    OnnxRuntimeSegmenter, OracleSegmenter, SegmenterError, TorchSegmenter, onnx_cache_path,
 )
 from t4t_ar.sources.synthetic import SyntheticSource
 

@@ -18,7 +18,7 @@ import pytest
 from cli_runner import SCRIPT, t4t_ar
 from hostile_files import assert_one_line
 from t4t_ar.record import RecordingReader
-from t4t_ar.sources import open_source
+from t4t_ar.source_names import open_source
 
 RERUN = SCRIPT.with_name("rerun")
 FRAMES = 60

@@ -14,7 +14,7 @@ import pytest
 
 from cli_runner import t4t_ar
 from t4t_ar.frames import CameraIntrinsics, RGBDFrame
-from t4t_ar.cli_view import open_recording, start_server
+from t4t_ar.viewer.serving import open_recording, start_server
 from t4t_ar.record import RecordingReader, RecordingWriter
 from t4t_ar.render.palette import load_palette
 

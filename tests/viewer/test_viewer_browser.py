@@ -15,7 +15,7 @@ from browser import (
     screenshot_until, set_checkbox, set_rgb, set_text, wait_until,
 )
 from cli_runner import t4t_ar
-from t4t_ar.cli_view import open_recording, start_server
+from t4t_ar.viewer.serving import open_recording, start_server
 from t4t_ar.record import RecordingReader
 from t4t_ar.render.palette import PALETTE_DIR, load_palette
 from t4t_ar.viewer.app import caption_rows, page_aspect

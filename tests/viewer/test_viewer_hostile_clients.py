@@ -112,7 +112,7 @@ def test_one_viewer_run_saves_a_bounded_number_of_palettes(raw_recording, opened
 
 
 def test_a_viewer_served_beyond_this_machine_offers_no_saving(raw_recording, free_port, tmp_path):
-    from t4t_ar.cli_view import open_recording, start_server
+    from t4t_ar.viewer.serving import open_recording, start_server
     from t4t_ar.record import RecordingReader
 
     server = start_server("127.0.0.1", free_port, token=None)

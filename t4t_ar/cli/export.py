@@ -6,8 +6,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from t4t_ar.cli.common import UserError, read_recording, report_damage
 
-def add_export_parser(commands: argparse._SubParsersAction) -> None:
+
+def add_parsers(commands: argparse._SubParsersAction) -> None:
     """The export subcommand."""
     export = commands.add_parser("export", help="a recording as .rrd (Rerun, with a layout), PLY, PNG frames or MP4")
     export.add_argument("recording", metavar="FILE.mcap")
@@ -18,6 +20,7 @@ def add_export_parser(commands: argparse._SubParsersAction) -> None:
     export.add_argument("--palette", default="high-contrast",
                         help="palette for recordings without overlays (default: high-contrast)")
     export.add_argument("--force", action="store_true", help="replace output files that exist")
+    export.set_defaults(handler=cmd_export)
 
 
 def cmd_export(args: argparse.Namespace) -> None:
@@ -25,9 +28,8 @@ def cmd_export(args: argparse.Namespace) -> None:
 
     from tqdm import tqdm
 
-    from t4t_ar.cli import read_recording, report_damage
-    from t4t_ar.record.exports import export_ply, frame_rate, wearer_views, write_mp4, write_png_frames
-    from t4t_ar.record.rerun_export import export_rrd
+    from t4t_ar.exports.pictures import export_ply, frame_rate, wearer_views, write_mp4, write_png_frames
+    from t4t_ar.exports.rerun import export_rrd
     from t4t_ar.render.overlay import OverlayRenderer
     from t4t_ar.render.palette import load_palette
 
@@ -64,7 +66,6 @@ def _counted(pictures, progress):
 def _outputs(args: argparse.Namespace) -> dict[str, Path]:
     """The outputs asked for, checked before any work: never an input, suffix, folder, and nothing replaced without
     --force (--frames replaces only the frame files of an earlier export)."""
-    from t4t_ar.cli import UserError
     from t4t_ar.outputs import own_frames, refuse_overwriting_inputs
 
     wanted = {kind: Path(value) for kind in ("rrd", "ply", "frames", "mp4") if (value := getattr(args, kind))}

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
-from t4t_ar.cli_view import add_server_options
+from t4t_ar.cli.common import (
+    UserError, add_source_options, check_source_options, positive_number, recording_path, synthetic_options, whole_number,
+)
+from t4t_ar.cli.view import add_server_options
 from t4t_ar.sources import SOURCE_HELP, SYNTHETIC_PREFIX
 from t4t_ar.text import plural
 
@@ -18,26 +20,24 @@ DEMO_OUTPUT = "t4t-ar-demo.mcap"
 RUN_OUTPUT = "t4t-ar-run.mcap"
 
 
-def add_run_parsers(commands: argparse._SubParsersAction) -> None:
+def add_parsers(commands: argparse._SubParsersAction) -> None:
     """The run and demo subcommands."""
     run = commands.add_parser("run", help="the perception pipeline: segment, analyse, guide, fuse, record")
     run.add_argument("source", metavar="SOURCE", help=SOURCE_HELP)
     run.add_argument("-o", "--output", help=f"the .mcap to write (default: {RUN_OUTPUT}, numbered if taken)")
     run.add_argument("--force", action="store_true", help="replace the output file if it exists")
-    run.add_argument("--frames", type=int, help="frames to process (synthetic: to render, default 90)")
-    run.add_argument("--seed", type=int, default=0, help="seed of a synthetic scene (default: 0)")
-    run.add_argument("--glass-depth", default="through", choices=("through", "missing"),
-                     help="synthetic depth on glass (default: through)")
-    run.add_argument("--depth-scale", type=float, help="depth PNG units a metre (default: 5000 TUM, 1000 plain)")
+    add_source_options(run, "frames to process (synthetic: to render, default 90)")
     _add_pipeline_options(run)
+    run.set_defaults(handler=cmd_run)
 
     demo = commands.add_parser("demo", help=f"synthesise {DEMO_SCENE}, run the pipeline with the bundled demo "
                                "weights, and print the command to view it")
     demo.add_argument("-o", "--output", help=f"the .mcap to write (default: {DEMO_OUTPUT}, numbered if taken)")
     demo.add_argument("--force", action="store_true", help="replace the output file if it exists")
-    demo.add_argument("--frames", type=int, default=DEMO_FRAMES, help=f"frames (default: {DEMO_FRAMES})")
+    demo.add_argument("--frames", type=whole_number(1), default=DEMO_FRAMES, help=f"frames (default: {DEMO_FRAMES})")
     demo.add_argument("--seed", type=int, default=0, help="scene seed (default: 0)")
     _add_pipeline_options(demo)
+    demo.set_defaults(handler=cmd_demo)
 
 
 def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
@@ -49,7 +49,7 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
                         help="run weights known to be untrained (an export of --weights random, ImageNet encoder "
                              "weights alone)")
     parser.add_argument("--palette", default="high-contrast", help="overlay palette name or file")
-    parser.add_argument("--interval", type=_seconds, default=2.0, help="seconds between announcements (default: 2)")
+    parser.add_argument("--interval", type=positive_number("seconds"), default=2.0, help="seconds between announcements (default: 2)")
     parser.add_argument("--segment-every", type=_every, default=None, metavar="auto|K",
                         help="auto (default): the network runs in its own worker on the newest frame whenever it is "
                              "free, and frames in between get its labels reprojected (which frames it sees depends "
@@ -60,22 +60,11 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--colour-by", default="palette", choices=("palette", "rgb"),
                         help="point cloud colours (default: palette)")
     parser.add_argument("--ply", metavar="MAP.ply", help="also write the voxel world map as PLY")
-    parser.add_argument("--threads", type=int, help="network threads (default: all cores)")
+    parser.add_argument("--threads", type=whole_number(1), help="network threads (default: all cores)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--view", action="store_true",
                         help="watch the run in the browser as it goes, then play the recording back there")
     add_server_options(parser)
-
-
-def _seconds(text: str) -> float:
-    """--interval: a positive number of seconds."""
-    try:
-        seconds = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (seconds > 0 and math.isfinite(seconds)):
-        raise argparse.ArgumentTypeError(f"{text} must be a positive number of seconds")
-    return seconds
 
 
 def _every(text: str) -> int | None:
@@ -93,17 +82,17 @@ def _every(text: str) -> int | None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from t4t_ar.outputs import source_inputs
-    from t4t_ar.sources import open_source
+    from t4t_ar.source_names import open_source
 
     inputs = [*source_inputs(args.source), args.weights, args.palette]
     output = _output(args.output, RUN_OUTPUT, args.force, inputs)
-    source = open_source(args.source, frames=args.frames, seed=args.seed, depth_scale=args.depth_scale,
-                         glass_depth=args.glass_depth)
+    check_source_options(args, args.source)
+    source = open_source(args.source, frames=args.frames, depth_scale=args.depth_scale, **synthetic_options(args))
     return _run(source, output, args, inputs)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from t4t_ar.sources import open_source
+    from t4t_ar.source_names import open_source
 
     inputs = [args.weights, args.palette]
     output = _output(args.output, DEMO_OUTPUT, args.force, inputs)
@@ -114,7 +103,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def _output(name: str | None, default: str, force: bool, inputs: list) -> Path:
     """The recording to write: the user's (never an input, never replaced without --force), else a free numbered
     default (free of frames kept from a run cut short too)."""
-    from t4t_ar.cli import recording_path
     from t4t_ar.outputs import partial_name
 
     if name is not None:
@@ -130,8 +118,9 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
     from tqdm import tqdm
 
     from t4t_ar.outputs import WriteFailed, live_recording
+    from t4t_ar.perception.backends import open_segmenter
     from t4t_ar.perception.guidance import GuidanceConfig
-    from t4t_ar.perception.segmenter import open_segmenter
+    from t4t_ar.perception.segmenter import UntrainedWeightsError
     from t4t_ar.perception.speech import Speaker, SpeechQueue
     from t4t_ar.pipeline import Pipeline, PipelineOptions, frames_of, run, write_map
     from t4t_ar.render.overlay import OverlayRenderer
@@ -141,7 +130,10 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
     guidance = GuidanceConfig(interval_s=args.interval)
     palette = load_palette(args.palette)
     ply = _ply_path(args.ply, inputs)
-    segmenter = open_segmenter(args.segmenter, args.weights, args.threads, args.allow_untrained)
+    try:
+        segmenter = open_segmenter(args.segmenter, args.weights, args.threads, args.allow_untrained)
+    except UntrainedWeightsError as error:
+        raise UserError(f"{error}; pass --allow-untrained to run it anyway") from None
     pipeline = Pipeline(segmenter, OverlayRenderer(palette), guidance, options,
                         warn=lambda text: tqdm.write(f"t4t-ar: warning: {text}", file=sys.stderr))
     metadata = {"source": source.description, "segmenter": segmenter.description, "palette": palette.name,
@@ -167,8 +159,6 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
         raise
     bar.close()
     if summary.frames == 0:
-        from t4t_ar.cli import UserError
-
         if live is not None:
             live.close()
         raise UserError(f"{source.description}: no frame could be processed ({summary.skipped[0]})"
@@ -199,7 +189,7 @@ class LiveView:
     """`run --view`: the viewer on the frames as they are processed, then on the finished recording."""
 
     def __init__(self, args: argparse.Namespace, palette, what: str) -> None:
-        from t4t_ar.cli_view import palette_folder, serve_page
+        from t4t_ar.cli.view import palette_folder, serve_page
         from t4t_ar.viewer.app import Viewer
         from t4t_ar.viewer.live import LiveFeed
         from t4t_ar.viewer.timeline import Timeline
@@ -219,7 +209,7 @@ class LiveView:
 
     def play_back(self, output: Path) -> None:
         """Replaces the live view by playback of the recording, served until Ctrl-C."""
-        from t4t_ar.cli_view import serve_recording
+        from t4t_ar.cli.view import serve_recording
         from t4t_ar.record import RecordingReader
 
         self.viewer.close()
@@ -253,7 +243,6 @@ class _LazyBar:
 
 
 def _ply_path(name: str | None, inputs: list) -> Path | None:
-    from t4t_ar.cli import UserError
     from t4t_ar.outputs import refuse_overwriting_inputs
 
     if name is None:
