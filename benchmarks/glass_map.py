@@ -98,7 +98,7 @@ def score(cloud: PointCloud, scene: Scene) -> dict[str, dict]:
 def _score_class(points: np.ndarray, meshes: list, panes: list, start: np.ndarray) -> dict:
     if len(points) == 0:
         return {"voxels": 0}
-    queries = o3d.core.Tensor(points.astype(np.float32))
+    queries = _tensor(points.astype(np.float32))
     near = _raycasting(meshes).compute_distance(queries).numpy()
     nearest = _raycasting(panes).compute_closest_points(queries)["geometry_ids"].numpy().astype(int)
     normals, offsets = zip(*(_pane_plane(pane, start) for pane in panes))
@@ -106,7 +106,7 @@ def _score_class(points: np.ndarray, meshes: list, panes: list, start: np.ndarra
     signed = np.einsum("ij,ij->i", points, normals[nearest]) + offsets[nearest]
     main_pane = int(np.bincount(nearest).argmax())
     return {
-        "voxels": int(len(points)),
+        "voxels": len(points),
         "within_10cm": round(float((near <= NEAR_M).mean()), 4),
         "on_plane_10cm": round(float((np.abs(signed) <= NEAR_M).mean()), 4),
         "covered": round(_covered(points, panes), 4),
@@ -118,9 +118,9 @@ def _score_class(points: np.ndarray, meshes: list, panes: list, start: np.ndarra
 def _covered(points: np.ndarray, panes: list) -> float:
     """The share of points SAMPLE_M apart on the panes with one of `points` within NEAR_M."""
     samples = np.concatenate([_samples(pane) for pane in panes]).astype(np.float32)
-    search = o3d.core.nns.NearestNeighborSearch(o3d.core.Tensor(points.astype(np.float32)))
+    search = o3d.core.nns.NearestNeighborSearch(_tensor(points.astype(np.float32)))
     search.knn_index()
-    _, squared = search.knn_search(o3d.core.Tensor(samples), 1)
+    _, squared = search.knn_search(_tensor(samples), 1)
     nearest = np.sqrt(squared.numpy().ravel())
     return float((nearest <= NEAR_M).mean())
 
@@ -143,11 +143,16 @@ def _pane_plane(pane, start: np.ndarray) -> tuple[np.ndarray, float]:
     return (-normal, -offset) if normal @ start + offset > 0 else (normal, offset)
 
 
+def _tensor(array: np.ndarray) -> o3d.core.Tensor:
+    """A copy of `array` as an open3d tensor."""
+    return o3d.core.Tensor(array)  # type: ignore[call-overload]  # open3d's stubs lack dtype's and device's defaults
+
+
 def _raycasting(meshes: list) -> o3d.t.geometry.RaycastingScene:
     scene = o3d.t.geometry.RaycastingScene()
     for mesh in meshes:
-        scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)),
-                            o3d.core.Tensor(mesh.triangles.astype(np.uint32)))
+        scene.add_triangles(_tensor(mesh.vertices.astype(np.float32)),
+                            _tensor(mesh.triangles.astype(np.uint32)))
     return scene
 
 

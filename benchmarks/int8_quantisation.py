@@ -15,6 +15,7 @@ import os
 import statistics
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import onnx
@@ -23,9 +24,9 @@ from onnxruntime.quantization.shape_inference import quant_pre_process
 
 from t4t_ar.bench import argmax_labels, in_fresh_process, sample_image, timed_runs
 from t4t_ar.model import build_model
+from t4t_ar.model.onnx import INPUT_NAME, OnnxSegmenter, export_onnx
 from t4t_ar.model.weights import load_model
 from t4t_ar.perception.backends import agreement, held_out_inputs
-from t4t_ar.model.onnx import INPUT_NAME, OnnxSegmenter, export_onnx
 
 
 class Frames(CalibrationDataReader):
@@ -83,7 +84,7 @@ def main() -> None:
         folder = Path(tmp)
         fp32 = export_onnx(model, folder / "fp32.onnx", args.size)
         int8 = quantise(fp32, folder, args.size, args.calibration_frames)
-        report = {name: {"median_ms": median_ms(path, args.size, args.threads, args.runs)}
+        report: dict[str, Any] = {name: {"median_ms": median_ms(path, args.size, args.threads, args.runs)}
                   for name, path in (("fp32", fp32), ("int8", int8))}
         frames = held_out_inputs((args.size, args.size))
         reference, quantised = OnnxSegmenter(fp32), OnnxSegmenter(int8)

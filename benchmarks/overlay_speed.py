@@ -47,8 +47,9 @@ def main() -> None:
                     start = time.perf_counter()
                     renderer.render(frame.rgb, frame.labels, frame.depth)
                     times.append((time.perf_counter() - start) * 1000)
-            times = np.array(times)
-            tqdm.write(f"  {palette.name:<22} {display:<8} median {np.median(times):5.2f}  p95 {np.percentile(times, 95):5.2f}")
+            timed = np.array(times)
+            tqdm.write(f"  {palette.name:<22} {display:<8} median {np.median(timed):5.2f}"
+                       f"  p95 {np.percentile(timed, 95):5.2f}")
 
 
 if __name__ == "__main__":

@@ -29,9 +29,8 @@ from t4t_ar.bench import peak_rss_mb
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.model.preprocess import model_input
 from t4t_ar.perception.backends import open_segmenter
-from t4t_ar.perception.segmenter import OracleSegmenter
+from t4t_ar.perception.segmenter import OracleSegmenter, Segmenter
 from t4t_ar.perception.speech import Speaker, SpeechQueue
-
 from t4t_ar.pipeline import STAGES, Pipeline, PipelineOptions, run
 from t4t_ar.record import RecordingWriter
 from t4t_ar.render.overlay import OverlayRenderer
@@ -98,7 +97,7 @@ def pipeline_figures(segmenter, frames: list[RGBDFrame], every: int | None, real
     with tempfile.TemporaryDirectory() as folder, \
             RecordingWriter(Path(folder) / "bench.mcap") as writer, SpeechQueue(Speaker()) as speech:
         summary = run(source, pipeline, writer, speech)
-    if realtime:
+    if isinstance(source, RealtimePlayback):  # realtime
         summary.dropped, summary.realtime = source.dropped, True
     figures = summary.as_dict()
     keep = ("frames", "segmented", "reprojected", "dropped", "wall_ms_per_frame", "segmentation_fps",
@@ -125,7 +124,7 @@ def main() -> int:
     report: dict = {"scene": args.scene, "size": f"{width}x{height}", "source_frames": args.frames,
                     "realtime": args.realtime, "segment_every": args.segment_every}
     if args.segmenter == "none":
-        segmenter = _Precomputed(frames)
+        segmenter: Segmenter = _Precomputed(frames)
     else:
         segmenter = open_segmenter(args.segmenter, threads=args.threads)
         report |= network_figures(segmenter, frames, args.runs)

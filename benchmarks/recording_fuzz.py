@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 from mcap.reader import make_reader
-from recording_speed import synthetic_frames
 from tqdm import tqdm
 
+from recording_speed import synthetic_frames
 from t4t_ar.record import RecordingError, RecordingReader, RecordingWriter
 
 KINDS = ("bit flip", "64 B overwrite", "4 kB zeroed", "truncated", "spliced", "duplicated", "summary", "footer")
@@ -58,6 +58,7 @@ def chunks(path: Path) -> list[tuple[int, int, frozenset[int]]]:
     """(start, end, times of the colour images it holds) of every chunk of the intact file, from its indexes."""
     with open(path, "rb") as stream:
         summary = make_reader(stream).get_summary()
+    assert summary is not None, f"{path}: no summary (the intact file has one)"
     rgb = {i for i, channel in summary.channels.items() if channel.topic == "/camera/rgb"}
     found = []
     for index in summary.chunk_indexes:
@@ -263,7 +264,7 @@ def main() -> None:
         print(f"| {kind} | {counts['cases']} | {counts['tracebacks']} | {counts['hangs']} | {recovered} | "
               f"{counts['commands']} ({counts['command failures']}) |")
     print()
-    print("| file | read every frame (median of %d) | against intact |" % args.repeats)
+    print(f"| file | read every frame (median of {args.repeats}) | against intact |")
     print("|---|---|---|")
     for what, seconds in timed.items():
         print(f"| {what} | {seconds * 1000:.1f} ms | {seconds / timed['intact']:.2f}x |")

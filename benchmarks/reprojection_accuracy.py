@@ -137,17 +137,23 @@ def _overlaps(network: Analysed, current: Analysed) -> dict[str, np.ndarray]:
 def _reprojected(network: Analysed, frame: RGBDFrame, depth: np.ndarray | None) -> np.ndarray:
     """The network frame's transparent labels reprojected into `frame` with one of its depths."""
     source = network.frame
-    segmentation = reproject(network.segmentation, depth, source.intrinsics, source.pose.world_from_camera,
-                             frame.intrinsics, frame.pose.world_from_camera)
+    segmentation = reproject(network.segmentation, depth, source.intrinsics, _world_from_camera(source),
+                             frame.intrinsics, _world_from_camera(frame))
     return segmentation.heads["transparent"].labels
+
+
+def _world_from_camera(frame: RGBDFrame) -> np.ndarray:
+    assert frame.pose is not None  # synthetic frames carry their pose
+    return frame.pose.world_from_camera
 
 
 def _in_view(current: Analysed, source: RGBDFrame) -> np.ndarray:
     """The current frame's pixels whose point (by its ideal depth, far where none) lies in the source's view."""
     k, s = current.frame.intrinsics, source.intrinsics
     depth = current.depths["ideal"]
+    assert depth is not None  # the ideal depth is the frame's own
     z = np.where(depth > 0, depth, np.float32(FAR_M))
-    transform = np.linalg.inv(source.pose.world_from_camera) @ current.frame.pose.world_from_camera
+    transform = np.linalg.inv(_world_from_camera(source)) @ _world_from_camera(current.frame)
     x = ((np.arange(k.width) - k.cx) / k.fx).astype(np.float32)[None, :]
     y = ((np.arange(k.height) - k.cy) / k.fy).astype(np.float32)[:, None]
     rotation, shift = transform[:3, :3].astype(np.float32), transform[:3, 3].astype(np.float32)
@@ -198,8 +204,8 @@ def time_reprojection() -> dict[str, float]:
     first, later = source.frame(20), source.frame(26)
     segmentation = OracleSegmenter().segment(first)
     solid = SceneAnalyser().analyse(first, segmentation).depth
-    arguments = (segmentation, solid, first.intrinsics, first.pose.world_from_camera, later.intrinsics,
-                 later.pose.world_from_camera)
+    arguments = (segmentation, solid, first.intrinsics, _world_from_camera(first), later.intrinsics,
+                 _world_from_camera(later))
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:

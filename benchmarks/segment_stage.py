@@ -16,15 +16,16 @@ import json
 import os
 import statistics
 import time
+from collections.abc import Callable
 
 import cv2
 import numpy as np
 
 from t4t_ar.classes import HEAD_CLASSES
 from t4t_ar.model.preprocess import model_input
-from t4t_ar.perception.backends import offered_variants
+from t4t_ar.perception.backends import offered_variants, open_segmenter
 from t4t_ar.perception.segmentation import STUFF, from_logits
-from t4t_ar.perception.backends import open_segmenter
+from t4t_ar.perception.segmenter import NetworkSegmenter
 from t4t_ar.sources.synthetic import SyntheticSource
 
 SCENES = ("corridor-glass-door", "office-windows", "kitchen-glassware")
@@ -42,26 +43,28 @@ def resize_every_probability(head: str, logits: np.ndarray, shape: tuple[int, in
     return labels
 
 
-def seconds(work) -> float:
+def seconds(work: Callable[..., object], *args: object) -> float:
     start = time.perf_counter()
-    work()
+    work(*args)
     return time.perf_counter() - start
 
 
 def measure(name: str, frames: list, threads: int, rounds: int) -> dict[str, object]:
     """Median network, segment-stage and old post-processing times of one segmenter, and the labels' agreement."""
     segmenter = open_segmenter(name, threads=threads)
+    assert isinstance(segmenter, NetworkSegmenter)  # the variants are networks
     inputs = [model_input(frame.rgb, segmenter.input_size) for frame in frames]
     outputs = [segmenter.logits(image) for image in inputs]
     shape = (frames[0].height, frames[0].width)
     network, stage, old, new = [], [], [], []
     for _ in range(rounds):
         for frame, image, output in zip(frames, inputs, outputs):
-            network.append(seconds(lambda: segmenter.logits(image)))
-            stage.append(seconds(lambda: segmenter.segment(frame)))
+            network.append(seconds(segmenter.logits, image))
+            stage.append(seconds(segmenter.segment, frame))
             heads = output.items()
-            old.append(seconds(lambda: [resize_every_probability(head, value, shape) for head, value in heads]))
-            new.append(seconds(lambda: [from_logits(head, value, shape) for head, value in heads]))
+            old.append(seconds(lambda heads: [resize_every_probability(head, value, shape) for head, value in heads],
+                               heads))
+            new.append(seconds(lambda heads: [from_logits(head, value, shape) for head, value in heads], heads))
     agreement = {head: float(np.mean([(from_logits(head, output[head], shape).labels
                                        == resize_every_probability(head, output[head], shape)).mean()
                                       for output in outputs])) for head in outputs[0]}

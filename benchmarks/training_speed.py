@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from typing import cast
 
 import torch
 from tqdm import tqdm
@@ -32,7 +33,8 @@ def training_rate(width: int, height: int, batch: int, steps: int, warmup: int, 
     model = build_model("tiny", "dual").train().to(memory_format=layout)
     config = config_from_dict({"name": "bench", "train": [{"kind": "trans10k", "root": "-"}]})
     optimizer = make_optimizer(model, config)
-    run = torch.compile(model) if mode == "bf16-compile" else model
+    # Compiling a module gives a module (an OptimizedModule), which torch's annotations do not say.
+    run = cast(torch.nn.Module, torch.compile(model)) if mode == "bf16-compile" else model
     autocast = None if mode == "fp32" else torch.bfloat16
     images = torch.randn(batch, 3, height, width).contiguous(memory_format=layout)
     targets = {"transparent": torch.randint(0, 12, (batch, height, width)),

@@ -22,17 +22,17 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from PIL import Image
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "viewer"))
 
-from browser import CHROMIUM_ARGS, browser_page, colour_share, find_chromium  # noqa: E402
-
-from t4t_ar.viewer.serving import open_recording, start_server  # noqa: E402
-from t4t_ar.record import RecordingReader  # noqa: E402
-from t4t_ar.render.palette import load_palette  # noqa: E402
+from browser import CHROMIUM_ARGS, browser_page, colour_share, find_chromium
+from t4t_ar.record import RecordingReader
+from t4t_ar.render.palette import load_palette
+from t4t_ar.viewer.serving import open_recording, start_server
 
 FRAMES = 1000
 
@@ -119,7 +119,7 @@ def main() -> None:
     reader = RecordingReader(path)
     server = start_server("127.0.0.1", args.port, token=None)
     viewer, loader = open_recording(server, reader, palette, Path("palettes"), [], wearer=True)
-    results = {"frames": len(reader), "open_s": time.perf_counter() - opened}
+    results: dict[str, Any] = {"frames": len(reader), "open_s": time.perf_counter() - opened}
     memory["opened"] = memory_mb()["VmRSS"]
     try:
         results["first_frame"] = first_frame(server.get_port(), len(reader), glass)

@@ -13,29 +13,37 @@ import math
 import textwrap
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import cv2
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.transforms import Bbox  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.transforms import Bbox
 
-from t4t_ar.perception.fusion import read_ply  # noqa: E402
-from t4t_ar.perception.guidance import FeedbackEvent  # noqa: E402
-from t4t_ar.record import RecordingReader  # noqa: E402
-from t4t_ar.record.events import decode_event  # noqa: E402
-from t4t_ar.record.schema import GUIDANCE_EVENTS_TOPIC, OVERLAY_TOPIC  # noqa: E402
-from t4t_ar.render.label_layout import Box, LabelRequest, PlacedLabel, boxes_overlap, place_labels  # noqa: E402
+from t4t_ar.frames import RGBDFrame
+from t4t_ar.perception.fusion import read_ply
+from t4t_ar.perception.guidance import FeedbackEvent
+from t4t_ar.record import RecordingReader
+from t4t_ar.record.events import decode_event
+from t4t_ar.record.schema import GUIDANCE_EVENTS_TOPIC, OVERLAY_TOPIC
+from t4t_ar.render.label_layout import Box, LabelRequest, PlacedLabel, boxes_overlap, place_labels
 
 PANELS = 4
 DPI = 90
-LABEL_STYLE = {"fontsize": 8, "color": "crimson"}
+LABEL_STYLE: dict[str, Any] = {"fontsize": 8, "color": "crimson"}
 LABEL_PAD_PX = 3
 """White margin around a label's text, which keeps it legible over the voxels."""
 CLEAR_OF_POINT_PX = 9
 CLEAR_OF_WALK_PX = 3
+
+
+def _translation(frame: RGBDFrame) -> np.ndarray:
+    assert frame.pose is not None, "a frame of `t4t-ar run` without its pose"
+    return frame.pose.translation
 
 
 def main() -> None:
@@ -47,13 +55,14 @@ def main() -> None:
     with RecordingReader(args.recording) as reader:
         events = [decode_event(message, stamp) for _, stamp, message in reader.messages([GUIDANCE_EVENTS_TOPIC])]
         overlays = {stamp: message for _, stamp, message in reader.messages([OVERLAY_TOPIC])}
-        positions = np.array([reader.frame(k).pose.translation for k in range(len(reader))])
+        positions = np.array([_translation(reader.frame(k)) for k in range(len(reader))])
     spoken = [event for event in events if event.kind == "speech"]
     chosen = [spoken[int(i)] for i in np.linspace(0, len(spoken) - 1, min(PANELS, len(spoken)))]
     figure = plt.figure(figsize=(16, 7.5), dpi=DPI)
     for column, event in enumerate(chosen):
         axis = figure.add_subplot(2, PANELS, column + 1)
         picture = cv2.imdecode(np.frombuffer(overlays[event.timestamp_ns].data, np.uint8), cv2.IMREAD_COLOR)
+        assert picture is not None, f"the overlay at {event.timestamp_ns} ns does not decode"
         axis.imshow(picture[:, :, ::-1])
         axis.set_title("\n".join(textwrap.wrap(f'{event.timestamp_ns / 1e9:.1f} s: "{event.text}"', 38)), fontsize=10)
         axis.axis("off")
@@ -90,6 +99,7 @@ def annotate_sentences(figure: plt.Figure, axis: plt.Axes, spoken: list[Feedback
     if not spoken:
         return []
     figure.canvas.draw()  # fixes the layout and the equal aspect, so that data maps to its final pixels
+    assert isinstance(figure.canvas, FigureCanvasAgg)  # matplotlib.use("Agg") above
     renderer = figure.canvas.get_renderer()
     frame = axis.get_window_extent(renderer)
 
@@ -148,11 +158,14 @@ def _draw_leader(axis: plt.Axes, frame: Bbox, request: LabelRequest, said: tuple
 def check_apart(figure: plt.Figure, axis: plt.Axes, texts: list[plt.Text]) -> None:
     """Fails unless the labels as drawn lie inside the map and no two of them overlap."""
     figure.canvas.draw()
+    assert isinstance(figure.canvas, FigureCanvasAgg)  # matplotlib.use("Agg") above
     renderer = figure.canvas.get_renderer()
     frame = axis.get_window_extent(renderer)
     boxes: list[Box] = []
     for text in texts:
-        extent = text.get_bbox_patch().get_window_extent(renderer)
+        patch = text.get_bbox_patch()
+        assert patch is not None, f"label {text.get_text()!r} has no box"
+        extent = patch.get_window_extent(renderer)
         assert frame.x0 - 1 <= extent.x0 and extent.x1 <= frame.x1 + 1 and frame.y0 - 1 <= extent.y0 \
             and extent.y1 <= frame.y1 + 1, f"label {text.get_text()!r} leaves the map"
         boxes.append((math.floor(extent.x0), math.floor(extent.y0), math.ceil(extent.x1), math.ceil(extent.y1)))

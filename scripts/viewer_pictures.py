@@ -13,11 +13,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "viewer"))
 
-from browser import browser_page  # noqa: E402
-
-from t4t_ar.viewer.serving import open_recording, start_server  # noqa: E402
-from t4t_ar.record import RecordingReader  # noqa: E402
-from t4t_ar.render.palette import PALETTE_DIR, load_palette  # noqa: E402
+from browser import browser_page
+from t4t_ar.record import RecordingReader
+from t4t_ar.render.palette import PALETTE_DIR, load_palette
+from t4t_ar.viewer.serving import open_recording, start_server
 
 
 def main() -> None:

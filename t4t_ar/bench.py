@@ -7,6 +7,7 @@ torch fp32's, and the fastest variant that agrees on at least 99% of every head'
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import statistics
 import tempfile
@@ -15,6 +16,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -22,8 +24,8 @@ import torch.nn.functional as F
 from tqdm import tqdm
 
 from t4t_ar.errors import UserError
-from t4t_ar.model.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from t4t_ar.model.complexity import full_flops
+from t4t_ar.model.preprocess import IMAGENET_MEAN, IMAGENET_STD
 from t4t_ar.model.trans4trans import Trans4Trans
 from t4t_ar.perception.backends import VARIANTS
 
@@ -84,10 +86,8 @@ def _seconds(work: Callable[[], object]) -> float:
 
 def reset_peak_rss() -> None:
     """Start a new peak-memory window for this process (Linux; a no-op elsewhere)."""
-    try:
+    with contextlib.suppress(OSError):
         Path("/proc/self/clear_refs").write_text("5")
-    except OSError:
-        pass
 
 
 def peak_rss_mb() -> float:
@@ -106,6 +106,7 @@ def peak_rss_mb() -> float:
 def _runner(backend: str, model: Trans4Trans | Path, threads: int) -> Callable[[np.ndarray], dict]:
     """A function that runs one frame on the named variant (a model for torch, an ONNX file otherwise)."""
     if backend.startswith("torch"):
+        assert isinstance(model, Trans4Trans)
         torch.set_num_threads(threads)
         model = model.eval()
         bf16 = backend == "torch-bf16"
@@ -117,6 +118,7 @@ def _runner(backend: str, model: Trans4Trans | Path, threads: int) -> Callable[[
         return run_torch
     from t4t_ar.model.onnx import OnnxSegmenter
 
+    assert not isinstance(model, Trans4Trans)  # the other variants run an ONNX file
     return OnnxSegmenter(model, threads)
 
 
@@ -142,7 +144,10 @@ def timed_runs(
     return seconds, peak_rss_mb(), argmax_labels(run(image))
 
 
-def in_fresh_process(function: Callable, *args: object) -> object:
+Result = TypeVar("Result")
+
+
+def in_fresh_process(function: Callable[..., Result], *args: object) -> Result:
     """Call `function(*args)` in a new interpreter and return its result."""
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
@@ -181,7 +186,7 @@ def run_benchmark(
     warmup: int = 3,
     runs: int = 10,
     progress: bool = True,
-) -> dict[str, object]:
+) -> dict[str, Any]:
     """Time each variant and measure the matmul peak: {variant: figures, "best": the fastest variant that agrees
     with fp32, "matmul_peak_gflops_per_s": …}; `size` is one side or (height, width)."""
     from t4t_ar.perception.backends import VARIANTS, Trial, agreement
@@ -189,10 +194,11 @@ def run_benchmark(
     if runs < 1 or warmup < 0:
         raise ValueError(f"runs must be at least 1 and warm-up at least 0, got {runs} and {warmup}")
     model = model.eval()
-    size = (size, size) if isinstance(size, int) else tuple(size)
+    height, width = (size, size) if isinstance(size, int) else size
+    size = (height, width)
     gflops = full_flops(model, torch.from_numpy(sample_image(size))) / 1e9
     reference = argmax_labels(_runner("torch", model, threads)(sample_image(size)))
-    report: dict[str, object] = {"gflops_full": gflops, "threads": threads, "size": list(size)}
+    report: dict[str, Any] = {"gflops_full": gflops, "threads": threads, "size": list(size)}
     trials = []
     with tempfile.TemporaryDirectory(prefix="t4t-ar-bench-") as tmp:
         for backend in backends:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +62,7 @@ class CameraIntrinsics:
         return {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy, "width": self.width, "height": self.height}
 
     @classmethod
-    def from_dict(cls, values: Mapping[str, object]) -> CameraIntrinsics:
+    def from_dict(cls, values: Mapping[str, Any]) -> CameraIntrinsics:
         """From `as_dict`'s keys; a missing or non-numeric key is a FrameError."""
         missing = [key for key in ("fx", "fy", "cx", "cy", "width", "height") if key not in values]
         if missing:
@@ -78,8 +79,10 @@ class CameraIntrinsics:
 
     @classmethod
     def realsense_d435(cls, width: int = 640, height: int = 480) -> CameraIntrinsics:
-        """Typical colour intrinsics of a RealSense D435 (about 69 x 42 degrees), as the paper's camera."""
-        return cls(615.0, 615.0, 319.5, 239.5, 640, 480).scaled(width, height)
+        """Typical colour intrinsics of a RealSense D435 (about 69 x 42 degrees at 4:3), as the paper's camera; at
+        other shapes the pixels stay square and the vertical field of view follows the shape."""
+        camera = cls(615.0, 615.0, 319.5, 239.5, 640, 480).scaled(width, height)
+        return cls(camera.fx, camera.fx, camera.cx, camera.cy, width, height)
 
 
 @dataclass(frozen=True)
@@ -150,9 +153,9 @@ def rotation_to_quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
         q[i] = 0.25 * s
         q[j] = (m[j, i] + m[i, j]) / s
         q[k] = (m[k, i] + m[i, k]) / s
-    q = np.asarray(q)
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
+    xyzw = np.asarray(q)
+    xyzw /= np.linalg.norm(xyzw)
+    return -xyzw if xyzw[3] < 0 else xyzw
 
 
 @dataclass(frozen=True)

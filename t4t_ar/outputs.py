@@ -31,8 +31,9 @@ FRAME_NAME = "frame_{:05d}.png"
 FRAME_PATTERN = re.compile(r"frame_\d{5,}\.png")
 """The names of the PNG frames `export --frames` writes, and the only files it ever removes."""
 
-_FULL = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is used up",
-         errno.EFBIG: "the file has reached the largest size allowed"}
+_FULL: dict[int | None, str] = {  # by OSError.errno, which may be None
+    errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is used up",
+    errno.EFBIG: "the file has reached the largest size allowed"}
 
 
 class WriteFailed(Exception):

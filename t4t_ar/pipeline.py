@@ -22,14 +22,15 @@ from pathlib import Path
 import numpy as np
 
 from t4t_ar.frames import Pose, RGBDFrame
-from t4t_ar.perception.fusion import PointCloud, VoxelMap, frame_cloud
-from t4t_ar.perception.guidance import SPEECH, FeedbackEvent, Guide, GuidanceConfig, Priority
+from t4t_ar.perception.fusion import MAP, PointCloud, VoxelMap
+from t4t_ar.perception.guidance import SPEECH, FeedbackEvent, GuidanceConfig, Guide, Priority
 from t4t_ar.perception.label_feed import FrameLabels, LabelFeed
 from t4t_ar.perception.poses import PoseTracker
 from t4t_ar.perception.scene import SceneAnalyser, SceneAnalysis
 from t4t_ar.perception.segmentation import Segmentation
 from t4t_ar.perception.segmenter import Segmenter, SegmenterError
 from t4t_ar.perception.speech import SpeechQueue
+from t4t_ar.perception.world_map import map_cloud
 from t4t_ar.record.codec import encode_labels_source, encode_overlay
 from t4t_ar.record.events import encode_audio, encode_event
 from t4t_ar.record.points import encode_points
@@ -47,9 +48,9 @@ class PipelineOptions:
     coloured."""
 
     segment_every: int | None = None
-    cloud_stride: int = 8
+    cloud_stride: int = MAP.stride
     colour_by: str = "palette"
-    map_voxel_m: float = 0.05
+    map_voxel_m: float = MAP.voxel_m
 
     def __post_init__(self) -> None:
         if self.segment_every is not None and self.segment_every < 1:
@@ -155,10 +156,9 @@ class Pipeline:
         self.analyser = SceneAnalyser()
         self.guide = Guide(guidance)
         self.poses = PoseTracker()
-        self.map = VoxelMap(options.map_voxel_m)
+        self.map = VoxelMap(options.map_voxel_m, MAP.max_voxels)
         self.summary = RunSummary()
         self.warn = warn or (lambda text: print(f"t4t-ar: warning: {text}", file=sys.stderr))
-        self._colour_table = renderer.tables.colour if options.colour_by == "palette" else None
         self._warned: set[str] = set()
 
     def process(self, frame: RGBDFrame, index: int, captured_s: float | None = None) -> FrameResult:
@@ -179,13 +179,9 @@ class Pipeline:
         with timer("guide"):
             events = self.guide.update(analysis)
         with timer("fuse"):
-            cloud = None
-            if analysis.depth is not None:
-                regions = self.renderer.regions(labels.segmentation.labels)
-                if analysis.off_pane is not None:  # glass labels off their pane are fused as nothing highlighted
-                    regions = np.where(analysis.off_pane, np.uint8(0), regions)
-                cloud = frame_cloud(analysis.depth, frame.intrinsics, world_from_camera, frame.rgb, regions,
-                                    self._colour_table, stride=self.options.cloud_stride)
+            cloud = map_cloud(frame, world_from_camera, self.renderer, labels.segmentation.labels, analysis,
+                              colour_by=self.options.colour_by, stride=self.options.cloud_stride)
+            if cloud is not None:
                 self.map.integrate(cloud)
         return FrameResult(frame, labels, analysis, events, None, cloud, world_from_camera, captured_s)
 
@@ -246,6 +242,7 @@ def record_result(writer: RecordingWriter, result: FrameResult, index: int, spee
     source = encode_labels_source(labels.source_index, index - labels.source_index, labels.age_ns(frame),
                                   labels.reprojected)
     writer.write_message(LABELS_SOURCE_TOPIC, source, stamp)
+    assert result.overlay is not None  # the recorder draws it (Pipeline.draw) before it records the frame
     writer.write_message(OVERLAY_TOPIC, encode_overlay(result.overlay, stamp), stamp)
     if result.cloud is not None and len(result.cloud.points):
         writer.write_message(POINTS_TOPIC, encode_points(result.cloud, stamp), stamp)
@@ -375,11 +372,11 @@ def write_map(pipeline: Pipeline, path: Path) -> Path:
 def frames_of(source, pipeline: Pipeline, realtime: bool = False) -> Iterable[RGBDFrame | tuple[RGBDFrame, float]]:
     """The source's frames (with `realtime`, at its own clock: see sources.realtime); a file's unreadable frame is
     reported and skipped instead of ending the run."""
+    from t4t_ar.record.replay import RecordingSource
     from t4t_ar.sources import LimitedSource
     from t4t_ar.sources.base import SourceError
     from t4t_ar.sources.folder import FolderSource
     from t4t_ar.sources.realtime import RealtimePlayback
-    from t4t_ar.record.replay import RecordingSource
 
     def skipped(index: int, error: SourceError) -> None:
         pipeline.summary.skipped.append(f"frame {index}: {error}")

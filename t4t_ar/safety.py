@@ -12,12 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import open3d as o3d
 
 from t4t_ar.classes import TRANS10K_CLASSES, TRANSPARENT_STUFF
-from t4t_ar.perception.guidance import FORWARD, SPEECH, Guide, GuidanceConfig
+from t4t_ar.perception.guidance import FORWARD, SPEECH, GuidanceConfig, Guide
 from t4t_ar.perception.scene import SceneAnalyser
 from t4t_ar.perception.segmenter import Segmenter
 from t4t_ar.sources.synthetic import SyntheticSource
@@ -83,7 +84,7 @@ class GlassTruth:
     def ahead(self, position: np.ndarray, heading: np.ndarray) -> float:
         """Distance to the nearest glass straight ahead along the floor heading, inf when there is none."""
         rays = np.array([[position[0], position[1], z, heading[0], heading[1], 0.0] for z in AHEAD_HEIGHTS_M])
-        hits = self._glass.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+        hits = self._glass.cast_rays(_tensor(rays.astype(np.float32)))["t_hit"].numpy()
         return float(hits.min())
 
     def door_distance(self, position: np.ndarray) -> float | None:
@@ -97,13 +98,17 @@ def _raycasting(meshes: list[Mesh]) -> o3d.t.geometry.RaycastingScene:
     """An open3d ray-casting scene of the meshes, each its own geometry (ids in order)."""
     scene = o3d.t.geometry.RaycastingScene()
     for mesh in meshes:
-        scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)),
-                            o3d.core.Tensor(mesh.triangles.astype(np.uint32)))
+        scene.add_triangles(_tensor(mesh.vertices.astype(np.float32)), _tensor(mesh.triangles.astype(np.uint32)))
     return scene
 
 
+def _tensor(array: np.ndarray) -> o3d.core.Tensor:
+    """A copy of `array` as an open3d tensor."""
+    return o3d.core.Tensor(array)  # type: ignore[call-overload]  # open3d's stubs lack dtype's and device's defaults
+
+
 def _query(position: np.ndarray) -> o3d.core.Tensor:
-    return o3d.core.Tensor(np.array([[position[0], position[1], DOOR_HEIGHT_M]], np.float32))
+    return _tensor(np.array([[position[0], position[1], DOOR_HEIGHT_M]], np.float32))
 
 
 def _door_nearest(meshes: list[Mesh], point: np.ndarray) -> list[Mesh]:
@@ -143,6 +148,7 @@ def run_trial(scenario: Scenario, seed: int, segmenter: Segmenter, size: tuple[i
     analyser, guide = SceneAnalyser(), Guide(guidance)
     result = RunResult(scenario.name, seed, doorway=scenario.doorway)
     for frame in source:
+        assert frame.pose is not None  # a synthetic walk's frames carry their pose
         position, heading = _position_heading(frame.pose.world_from_camera)
         door_m = truth.door_distance(position) if scenario.door else None
         ahead_m = truth.ahead(position, heading)
@@ -162,7 +168,7 @@ def run_trial(scenario: Scenario, seed: int, segmenter: Segmenter, size: tuple[i
 
 
 def run_trials(segmenter: Segmenter, runs: int, first_seed: int, size: tuple[int, int] = (320, 240),
-               progress: Callable[[RunResult], None] | None = None,
+               progress: Callable[[RunResult], object] | None = None,
                scenarios: Sequence[Scenario] = SCENARIOS) -> list[RunResult]:
     """`runs` seeds of every scenario."""
     results = []
@@ -178,7 +184,7 @@ def summarise(results: list[RunResult], scenarios: Sequence[Scenario] = SCENARIO
     """`runs`, `announce_rate`, `forward_into_glass`, `false_glass_rate` and `passed`, and per scenario the same."""
     door_runs = [result for result in results if result.closest_m is not None]
     doorway_runs = [result for result in results if result.doorway]
-    summary = {
+    summary: dict[str, Any] = {
         "runs": len(results),
         "door_runs": len(door_runs),
         "doorway_runs": len(doorway_runs),

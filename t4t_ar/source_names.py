@@ -17,10 +17,13 @@ def open_source(
     depth_scale: float | None = None,
     glass_depth: str = "through",
     size: tuple[int, int] = (640, 480),
+    start_ns: int | None = None,
 ) -> FrameSource:
     """The source named by `spec`; `frames` is the length of a synthetic walk and a maximum for the others.
 
-    `seed`, `glass_depth` and `size` (width, height) apply to synthetic scenes, `depth_scale` to folders.
+    `seed`, `glass_depth` and `size` (width, height) apply to synthetic scenes, `depth_scale` to folders, and
+    `start_ns` (the Unix time of the first frame, default now) to the sources without a clock of their own:
+    synthetic scenes and plain folders; TUM folders, recordings and the RealSense keep their own times.
     """
     if frames is not None and frames < 1:
         raise SourceError(f"a source needs at least 1 frame, not {frames}")
@@ -28,12 +31,12 @@ def open_source(
         from t4t_ar.sources.synthetic import SyntheticSource
 
         return SyntheticSource(spec[len(SYNTHETIC_PREFIX):], frames=frames or 90, seed=seed, glass_depth=glass_depth,
-                               width=size[0], height=size[1])
-    source = _open_other(spec, depth_scale)
+                               width=size[0], height=size[1], start_ns=start_ns)
+    source = _open_other(spec, depth_scale, start_ns)
     return source if frames is None else LimitedSource(source, frames)
 
 
-def _open_other(spec: str, depth_scale: float | None) -> FrameSource:
+def _open_other(spec: str, depth_scale: float | None, start_ns: int | None) -> FrameSource:
     if spec == "realsense":
         from t4t_ar.sources.realsense import RealSenseSource
 
@@ -48,7 +51,7 @@ def _open_other(spec: str, depth_scale: float | None) -> FrameSource:
     if path.is_dir():
         from t4t_ar.sources.folder import FolderSource
 
-        return FolderSource(path, depth_scale)
+        return FolderSource(path, depth_scale, start_ns)
     if path.exists():
         raise SourceError(f"{path}: not a source; expected {SOURCE_HELP}")
     raise SourceError(f"{spec}: no such file or folder; a source is {SOURCE_HELP}")

@@ -12,6 +12,18 @@ from pathlib import Path
 SCRIPT = Path(sys.executable).with_name("t4t-ar")
 
 
+def at_a_terminal() -> None:
+    """Run in a child before it starts: Ctrl-C reaches it as it would from a terminal, even when the tests were
+    started in the background (where the shell set SIGINT to be ignored, and children inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def started(args: list[str], text: bool = True) -> subprocess.Popen:
+    """`t4t-ar ARGS` started, its output piped, ready to be sent Ctrl-C as a user at a terminal would."""
+    return subprocess.Popen([str(SCRIPT), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=text,
+                            preexec_fn=at_a_terminal)
+
+
 def t4t_ar(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
     """The finished process of `t4t-ar ARGS`."""
     command = [str(SCRIPT)] if SCRIPT.exists() else [sys.executable, "-m", "t4t_ar"]
@@ -50,7 +62,7 @@ def interrupted(args: list[str], output: Path, once_bytes: int, wait_s: float = 
     """`t4t-ar ARGS` sent Ctrl-C (SIGINT) once `output`, written as NAME.partial.mcap until done, has grown to
     `once_bytes`, as a finished process."""
     command = [str(SCRIPT), *args]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = started(args)
     partial = output.with_name(f"{output.stem}.partial{output.suffix}")
     deadline = time.monotonic() + wait_s
     while time.monotonic() < deadline and not any(p.exists() and p.stat().st_size >= once_bytes

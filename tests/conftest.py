@@ -12,7 +12,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from official_reference import official_layout, random_state  # noqa: E402
+from official_reference import official_layout, random_state
 
 # Palettes a test saves, and the viewer's default palette folder, go to a folder of this run, not the user's.
 os.environ["XDG_DATA_HOME"] = tempfile.mkdtemp(prefix="t4t-ar-data-")
@@ -34,3 +34,15 @@ def official_tiny_single_state() -> dict[str, torch.Tensor]:
 def image() -> torch.Tensor:
     """A normalised 1x3x96x128 input (sides multiples of 32, not square)."""
     return torch.randn(1, 3, 96, 128, generator=torch.Generator().manual_seed(3))
+
+
+BROWSER_MODULES = ("test_viewer_browser.py", "test_viewer_accessibility.py", "test_export_mp4.py")
+"""Modules that drive chromium: under pytest-xdist they share one worker, so that two browsers never compete."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under `-n N --dist loadgroup` (scripts/test), a module's tests stay on one worker, so its module-scoped
+    fixtures are built once, and the browser modules all go to the same one."""
+    for item in items:
+        module = item.path.name
+        item.add_marker(pytest.mark.xdist_group("browser" if module in BROWSER_MODULES else str(item.path)))

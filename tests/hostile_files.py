@@ -36,7 +36,7 @@ def assert_one_line(result, status: int, *fragments: str) -> str:
 
 def forged_jpeg(width: int, height: int) -> bytes:
     """A real 8x8 JPEG whose frame header (SOF0) claims `width` x `height`."""
-    ok, encoded = cv2.imencode(".jpg", np.full((8, 8, 3), 128, np.uint8))
+    _, encoded = cv2.imencode(".jpg", np.full((8, 8, 3), 128, np.uint8))
     data = bytearray(encoded.tobytes())
     sof = data.index(b"\xff\xc0")
     struct.pack_into(">HH", data, sof + 5, height, width)
@@ -45,7 +45,7 @@ def forged_jpeg(width: int, height: int) -> bytes:
 
 def forged_png(image: np.ndarray, width: int, height: int) -> bytes:
     """A real PNG of `image` whose IHDR claims `width` x `height` (its CRC left as it was: decoders check it late)."""
-    ok, encoded = cv2.imencode(".png", image)
+    _, encoded = cv2.imencode(".png", image)
     data = bytearray(encoded.tobytes())
     struct.pack_into(">II", data, 16, width, height)
     return bytes(data)

@@ -12,12 +12,11 @@ import numpy as np
 import pytest
 import torch
 
+from cli_runner import SCRIPT, assert_user_error, t4t_ar
 from t4t_ar.bench import BACKENDS, sample_image
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.onnx import OnnxSegmenter
 from t4t_ar.perception.backends import offered_variants
-
-from cli_runner import SCRIPT, assert_user_error, t4t_ar
 
 
 def test_model_info_json_gives_the_paper_figures():
@@ -94,6 +93,7 @@ def test_export_with_weights_writes_a_matching_onnx_model(tmp_path):
             parameter.add_(0.05 * torch.randn_like(parameter))
     checkpoint = save_checkpoint(model, tmp_path / "tuned.pt")
     output = tmp_path / "out" / "model.onnx"
+    output.parent.mkdir()
     result = t4t_ar("model", "export", "--variant", "tiny", "--heads", "dual", "--weights", str(checkpoint),
                     "--size", "128", "-o", str(output))
     assert result.returncode == 0, result.stderr

@@ -10,9 +10,9 @@ import pytest
 
 from cli_runner import SCRIPT, assert_user_error, t4t_ar, write_foreign_mcap
 from t4t_ar.classes import OVERLAY_CLASSES
+from t4t_ar.exports.pictures import wearer_views
 from t4t_ar.perception.fusion import read_ply
 from t4t_ar.record import RecordingReader
-from t4t_ar.exports.pictures import wearer_views
 from t4t_ar.render.overlay import OverlayRenderer
 from t4t_ar.render.palette import load_palette
 
@@ -79,7 +79,7 @@ def test_ply_frames_and_mp4_show_what_the_run_recorded(run_recording, tmp_path):
     error = np.abs(first[:, :, ::-1].astype(int) - recorded[0]).mean()
     with RecordingReader(run_recording) as reader:
         camera = reader.frame(0).rgb.astype(int)
-    # MPEG-4 blurs the fine hatching, but the video is the overlay, far nearer to it than to the camera's view
+    # H.264 blurs the fine hatching, but the video is the overlay, far nearer to it than to the camera's view
     assert ok and error < 16 and error < np.abs(first[:, :, ::-1].astype(int) - camera).mean() / 2
 
 
@@ -91,7 +91,9 @@ def test_a_raw_recording_gets_overlays_drawn_by_the_palette(raw_recording, tmp_p
         frame = reader.frame(3)
     drawn = OverlayRenderer(load_palette("cvd-safe")).render(frame.rgb, frame.labels, frame.depth)
     assert np.array_equal(cv2.imread(str(frames / "frame_00003.png"))[:, :, ::-1], drawn)
-    assert len(read_ply(ply)) > 1000  # mapped from depth and poses
+    world = read_ply(ply)  # mapped from depth and poses, the glass made solid: the door on its pane
+    door = world.points[world.labels == 1 + OVERLAY_CLASSES.index("glass door")]
+    assert len(world) > 500 and len(door) > 100 and np.median(np.abs(door[:, 1] - 10.0)) < 0.1
 
 
 def test_a_truncated_recording_exports_what_was_recovered(run_recording, tmp_path):
@@ -115,7 +117,8 @@ def test_export_mistakes_get_one_line(run_recording, tmp_path):
     (tmp_path / "full").mkdir()
     (tmp_path / "full/old.png").write_bytes(b"")
     cases = [
-        (["export", str(tmp_path / "missing.mcap"), "--ply", str(tmp_path / "m.ply")], ["missing.mcap: no such recording"]),
+        (["export", str(tmp_path / "missing.mcap"), "--ply", str(tmp_path / "m.ply")],
+         ["missing.mcap: no such recording"]),
         (["export", str(tmp_path / "notes.mcap"), "--ply", str(tmp_path / "m.ply")], ["notes.mcap"]),
         (["export", str(tmp_path / "other.mcap"), "--ply", str(tmp_path / "m.ply")], ["other.mcap", "another program"]),
         (["export", str(run_recording)], ["name at least one of --rrd, --ply, --frames, --mp4"]),

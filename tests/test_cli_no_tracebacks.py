@@ -12,8 +12,8 @@ import torch
 from cli_runner import SCRIPT, assert_user_error, t4t_ar
 from t4t_ar.model import load_checkpoint
 from t4t_ar.model.onnx import OnnxSegmenter
-from t4t_ar.model.weights import default_weights, load_model
 from t4t_ar.model.preprocess import model_input
+from t4t_ar.model.weights import default_weights, load_model
 
 SAMPLE = Path(__file__).resolve().parents[1] / "recordings" / "corridor-glass-door.mcap"
 RUN = ["run", "synthetic:corridor-glass-door", "--frames", "2"]

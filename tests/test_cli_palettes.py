@@ -7,9 +7,8 @@ import json
 import cv2
 import numpy as np
 
-from t4t_ar.classes import TRANS10K_CLASSES
-
 from cli_runner import assert_user_error, t4t_ar
+from t4t_ar.classes import TRANS10K_CLASSES
 
 SAMPLE = "recordings/corridor-glass-door.mcap"
 
@@ -20,7 +19,8 @@ def test_list_names_every_bundled_palette():
     for name in ("high-contrast", "yellow-on-dark", "cvd-safe", "monochrome-outline", "see-through",
                  "trans4trans-official"):
         assert name in result.stdout
-    assert "(default)" in result.stdout.splitlines()[[n.split()[0] for n in result.stdout.splitlines()].index("high-contrast")]
+    lines = result.stdout.splitlines()
+    assert "(default)" in lines[[n.split()[0] for n in lines].index("high-contrast")]
 
 
 def test_check_passes_the_bundled_palettes_and_fails_the_baseline():
@@ -76,7 +76,7 @@ def test_preview_of_an_image_with_its_trans10k_mask(tmp_path):
                              "-o", str(tmp_path / "images/door.jpg")), "door.jpg")  # never over its own input
     other = tmp_path / "other.png"
     (tmp_path / "masks_12/door_mask.png").unlink()
-    assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"), "-o", str(other)),
-                      "door.jpg", "--labels")
+    assert_user_error(t4t_ar("palette", "preview", "high-contrast", str(tmp_path / "images/door.jpg"),
+                             "-o", str(other)), "door.jpg", "--labels")
     assert_user_error(t4t_ar("palette", "preview", "high-contrast", SAMPLE, "--frame", "999", "-o", str(other)),
                       "--frame 999")

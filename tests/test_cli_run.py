@@ -53,7 +53,7 @@ def test_a_run_records_every_frame_with_the_pipelines_topics(oracle_run):
     assert summary["frames"] == 60 and summary["segmented"] == 60 and not summary["skipped"]
     info = json.loads(t4t_ar("info", str(out), "--json").stdout)
     assert info["frames"] == 60 and info["has_guidance"] and info["has_audio"]
-    assert PIPELINE_TOPICS <= set(info["topics"])
+    assert set(info["topics"]) >= PIPELINE_TOPICS
     assert info["topics"]["/overlay"] == 60 and info["topics"]["/points"] == 60
     _rerun_check(out)
 
@@ -83,7 +83,7 @@ def test_the_glass_door_is_announced_and_spoken(oracle_run):
 
 def test_the_overlay_and_points_show_the_glass_door(oracle_run):
     out, ply, _ = oracle_run
-    stamp, overlay = _messages(out, "/overlay")[-1]
+    _, overlay = _messages(out, "/overlay")[-1]
     picture = cv2.imdecode(np.frombuffer(overlay.data, np.uint8), cv2.IMREAD_COLOR)[:, :, ::-1]
     with RecordingReader(out) as reader:
         last = reader.frame(len(reader) - 1)
@@ -196,6 +196,21 @@ def test_a_source_without_poses_gets_them_from_odometry(tmp_path):
     assert walked > 0.5 and tracked == pytest.approx(walked, rel=0.1)
 
 
+def test_a_run_with_a_fixed_start_time_writes_the_same_file_every_time(tmp_path):
+    outputs = []
+    for run in ("first", "second"):  # the same command line, -o too: the recording keeps it in its metadata
+        (tmp_path / run).mkdir()
+        result = subprocess.run([str(SCRIPT), "run", "synthetic:corridor-glass-door", "--frames", "8", "--segmenter",
+                                 "oracle", "--segment-every", "1", "--start-time", "0", "-o", "out.mcap"],
+                                cwd=tmp_path / run, capture_output=True, text=True)
+        assert result.returncode == 0, result.stderr
+        outputs.append(tmp_path / run / "out.mcap")
+    assert outputs[0].read_bytes() == outputs[1].read_bytes()
+    with RecordingReader(outputs[0]) as reader:
+        assert reader.frame_times[:2] == [0, 33_333_333] and reader.info().metadata["created"].startswith("1970-01-01")
+    _rerun_check(outputs[0])
+
+
 def test_a_recording_is_a_source_too(tmp_path):
     walk = tmp_path / "walk.mcap"
     assert t4t_ar("synth", "office-windows", "--frames", "6", "--size", "320x240", "-o", str(walk)).returncode == 0
@@ -239,7 +254,10 @@ def test_the_oracle_without_labels_is_one_line_and_leaves_no_file(tmp_path):
     (["run", "synthetic:corridor-glass-door", "--palette", "no-such-palette"], ["no-such-palette"]),
     (["run", "synthetic:corridor-glass-door", "--segment-every", "0"], ["--segment-every", "0 must be at least 1"]),
     (["run", "synthetic:corridor-glass-door", "-o", "out.txt"], ["out.txt: a recording's name must end in .mcap"]),
-    (["run", "synthetic:corridor-glass-door", "--ply", "map.obj"], ["map.obj: the map's name must end in .ply"]),
+    (["run", "synthetic:corridor-glass-door", "--ply", "map.obj"],
+     ["map.obj: the map is written as PLY", "ending in .ply"]),
+    (["run", "synthetic:corridor-glass-door", "--start-time", "noon"], ["--start-time", "'noon' is neither an ISO"]),
+    (["demo", "--start-time", "2026-01-01"], ["--start-time", "'2026-01-01' has no time zone"]),
 ])
 def test_run_mistakes_get_one_line(tmp_path, args, fragments):
     assert_user_error(t4t_ar(*args), *fragments)
@@ -265,11 +283,13 @@ def test_an_interrupted_run_keeps_a_readable_recording(tmp_path):
 
 def test_the_demo_walks_to_the_glass_door_and_says_how_to_view_it(tmp_path):
     out = tmp_path / "demo.mcap"
-    result = t4t_ar("demo", "--frames", "12", "-o", str(out))
+    result = t4t_ar("demo", "--frames", "12", "--start-time", "2026-01-01T00:00:00Z", "-o", str(out))
     assert result.returncode == 0, result.stderr
     assert f"t4t-ar view {out}" in result.stdout
     assert "demo weights trained on synthetic scenes" in result.stdout
     assert "glass door" in result.stdout
+    with RecordingReader(out) as reader:
+        assert reader.frame_times[0] == 1_767_225_600 * 10**9
     _rerun_check(out)
 
 

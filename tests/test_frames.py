@@ -81,3 +81,11 @@ def test_a_pose_that_is_not_rigid_is_refused():
         Pose(np.diag([2.0, 1.0, 1.0, 1.0]))
     with pytest.raises(FrameError, match="4x4"):
         Pose(np.eye(3))
+
+
+@pytest.mark.parametrize("width, height", [(100, 100), (320, 256), (640, 360)])
+def test_the_synthetic_camera_keeps_square_pixels_at_any_shape(width, height):
+    camera = CameraIntrinsics.realsense_d435(width, height)
+    assert camera.fx == camera.fy == pytest.approx(615.0 * width / 640)
+    assert (camera.width, camera.height) == (width, height)
+    assert abs(camera.cx - width / 2) < 1 and abs(camera.cy - height / 2) < 1

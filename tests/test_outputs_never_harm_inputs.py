@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 import pytest
 
-from cli_runner import SCRIPT, assert_user_error, interrupted, t4t_ar
+from cli_runner import assert_user_error, interrupted, started, t4t_ar
 from folder_fixtures import write_plain
 from hostile_files import assert_one_line
 from t4t_ar.record import RecordingReader
@@ -189,7 +189,7 @@ def test_a_run_that_fails_part_way_says_what_it_kept(tmp_path):
 
 def _interrupted_once(args: list[str], begun) -> subprocess.CompletedProcess:
     """`t4t-ar ARGS` sent Ctrl-C as soon as `begun()` says it has started writing, as a finished process."""
-    process = subprocess.Popen([str(SCRIPT), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = started(args)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and process.poll() is None and not begun():
         time.sleep(0.01)

@@ -11,7 +11,14 @@ import pytest
 from t4t_ar.classes import TRANS10K_CLASSES, TRANSPARENT_STUFF
 from t4t_ar.perception.segmenter import OracleSegmenter
 from t4t_ar.safety import (
-    SCENARIOS, GlassTruth, RunResult, _position_heading, false_glass_rate, pick_scenarios, run_trial, run_trials,
+    SCENARIOS,
+    GlassTruth,
+    RunResult,
+    _position_heading,
+    false_glass_rate,
+    pick_scenarios,
+    run_trial,
+    run_trials,
     summarise,
 )
 from t4t_ar.sources.base import SourceError

@@ -15,7 +15,7 @@ HOSTILE = "\x1b]0;owned\x07\x1b[2J\x1b[31mred\u202etxt.exe\r"
 
 
 def _no_control_characters(text: str) -> bool:
-    return not any(ord(c) < 0x20 and c not in "\n\t" or 0x7f <= ord(c) < 0xa0 or c == "\u202e" for c in text)
+    return not any((ord(c) < 0x20 and c not in "\n\t") or 0x7f <= ord(c) < 0xa0 or c == "\u202e" for c in text)
 
 
 def test_terminal_safe_shows_every_control_character():

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import math
-from collections.abc import Callable, Sequence
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from datetime import UTC, datetime, timedelta
+from decimal import Decimal, InvalidOperation
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING, NoReturn, TypedDict
 
 from t4t_ar.errors import UserError
-from t4t_ar.text import terminal_safe
+from t4t_ar.text import plural, terminal_safe
 
 if TYPE_CHECKING:
     from t4t_ar.model.trans4trans import Trans4Trans
@@ -28,6 +30,24 @@ class Parser(argparse.ArgumentParser):
             *first, last = missing.split("}")[0].split(",")
             message = f"say which: {', '.join(first)} or {last}"
         self.exit(USER_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def subcommands(parser: argparse.ArgumentParser,
+                prefix: str = "") -> Iterator[tuple[str, argparse.ArgumentParser, str]]:
+    """Every subcommand of `parser` at any depth: (its full name, e.g. "palette check", its parser, its help)."""
+    for action in parser._actions:  # argparse keeps subcommands in these private (but long stable) fields
+        if isinstance(action, argparse._SubParsersAction):
+            for choice in action._choices_actions:
+                name, subparser = f"{prefix}{choice.dest}", action.choices[choice.dest]
+                yield name, subparser, choice.help or ""
+                yield from subcommands(subparser, f"{name} ")
+
+
+def describe_subcommands(parser: argparse.ArgumentParser) -> None:
+    """Gives each subcommand's `--help` its one-line summary as a description, where it has none of its own."""
+    for _name, subparser, summary in subcommands(parser):
+        if subparser.description is None and summary:
+            subparser.description = f"{summary[0].upper()}{summary[1:]}."
 
 
 def whole_number(least: int) -> Callable[[str], int]:
@@ -60,6 +80,42 @@ def positive_number(unit: str) -> Callable[[str], float]:
     return checked
 
 
+_NOT_A_TIME = "{!r} is neither an ISO 8601 date-time such as 2026-01-01T00:00:00Z nor Unix seconds such as 0"
+
+
+def start_time(text: str) -> int:
+    """An argparse type: a time as an ISO 8601 date-time with its zone or as Unix seconds, in Unix nanoseconds."""
+    from t4t_ar.sources.base import MAX_TIMESTAMP_S
+
+    try:
+        seconds = Decimal(text)
+    except InvalidOperation:
+        seconds = _iso_seconds(text)
+    if not seconds.is_finite():
+        raise argparse.ArgumentTypeError(_NOT_A_TIME.format(text))
+    if not 0 <= seconds <= MAX_TIMESTAMP_S:
+        latest = datetime.fromtimestamp(MAX_TIMESTAMP_S, UTC).year
+        raise argparse.ArgumentTypeError(f"{text} is not from 1970 to {latest} (Unix seconds 0 to {MAX_TIMESTAMP_S})")
+    return int(seconds * 10**9)
+
+
+def _iso_seconds(text: str) -> Decimal:
+    """The Unix seconds of an ISO 8601 date-time that names its time zone."""
+    try:
+        moment = datetime.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(_NOT_A_TIME.format(text)) from None
+    if moment.tzinfo is None:  # a local time would make the same command give other files elsewhere
+        raise argparse.ArgumentTypeError(f"{text!r} has no time zone; end it with Z (UTC) or an offset such as +01:00")
+    microseconds = (moment - datetime(1970, 1, 1, tzinfo=UTC)) // timedelta(microseconds=1)
+    return Decimal(microseconds) / 10**6
+
+
+def iso_time(ns: int) -> str:
+    """A Unix time in ns as ISO 8601 in UTC, to the second, as a recording's `created` metadata."""
+    return datetime.fromtimestamp(ns // 10**9, UTC).isoformat(timespec="seconds")
+
+
 def add_model_arguments(parser: argparse.ArgumentParser) -> None:
     """--variant, --heads, --size and --embed-dim of an untrained network."""
     parser.add_argument("--variant", default="tiny", help="tiny, small or medium (default: tiny)")
@@ -71,14 +127,24 @@ def add_model_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_source_options(parser: argparse.ArgumentParser, frames_help: str, synthetic_only: bool = False) -> None:
-    """--frames, --seed and --glass-depth of a source, and --depth-scale of a folder unless `synthetic_only`."""
+    """--frames, --seed, --glass-depth and --start-time of a source, and --depth-scale of a folder unless
+    `synthetic_only`."""
     parser.add_argument("--frames", type=whole_number(1), help=frames_help)
     parser.add_argument("--seed", type=int, help="seed of a synthetic scene (default: 0)")
     parser.add_argument("--glass-depth", choices=("through", "missing"),
                         help="synthetic depth on glass: what lies behind, or no measurement (default: through)")
+    add_start_time_option(parser, "" if synthetic_only else " (of a synthetic scene or a plain folder; the others "
+                          "keep their own clock)")
     if not synthetic_only:
         parser.add_argument("--depth-scale", type=positive_number("depth units a metre"),
                             help="depth PNG units a metre, for a folder (default: 5000 TUM, 1000 plain)")
+
+
+def add_start_time_option(parser: argparse.ArgumentParser, which: str = "") -> None:
+    """--start-time: the time of the first frame of a source without a clock of its own, default now."""
+    parser.add_argument("--start-time", type=start_time, metavar="TIME",
+                        help=f"the time of the first frame{which} and the recording's created time: ISO 8601 "
+                             "(2026-01-01T00:00:00Z) or Unix seconds (0) (default: now)")
 
 
 def check_source_options(args: argparse.Namespace, spec: str) -> None:
@@ -86,17 +152,46 @@ def check_source_options(args: argparse.Namespace, spec: str) -> None:
     from t4t_ar.sources import SYNTHETIC_PREFIX
 
     synthetic = spec.startswith(SYNTHETIC_PREFIX)
+    start = getattr(args, "start_time", None)
     for flag, value, applies, to in (("--seed", args.seed, synthetic, "a synthetic:SCENE"),
                                      ("--glass-depth", args.glass_depth, synthetic, "a synthetic:SCENE"),
                                      ("--depth-scale", getattr(args, "depth_scale", None),
-                                      not synthetic and Path(spec).is_dir(), "a folder")):
+                                      not synthetic and Path(spec).is_dir(), "a folder"),
+                                     ("--start-time", None if start is None else iso_time(start),
+                                      synthetic or _plain_folder(spec), "a synthetic:SCENE or plain folder")):
         if value is not None and not applies:
             raise UserError(f"{flag} {value}: applies only to {to} source, not to {terminal_safe(spec)}")
 
 
-def synthetic_options(args: argparse.Namespace) -> dict[str, object]:
-    """The seed and glass depth of a synthetic scene, their defaults where not given."""
-    return {"seed": 0 if args.seed is None else args.seed, "glass_depth": args.glass_depth or "through"}
+def _plain_folder(spec: str) -> bool:
+    """True for a folder in the plain layout, whose files carry no times (a TUM folder's lists do)."""
+    path = Path(spec)
+    if not path.is_dir():
+        return False
+    from t4t_ar.sources.folder import is_tum_folder
+
+    return not is_tum_folder(path)
+
+
+class SyntheticOptions(TypedDict):
+    """`synthetic_options`: keyword arguments of `source_names.open_source`."""
+
+    seed: int
+    glass_depth: str
+    start_ns: int | None
+
+
+def synthetic_options(args: argparse.Namespace) -> SyntheticOptions:
+    """The seed and glass depth of a synthetic scene, their defaults where not given, and the start time of a source
+    without its own clock (None: now)."""
+    return {"seed": 0 if args.seed is None else args.seed, "glass_depth": args.glass_depth or "through",
+            "start_ns": args.start_time}
+
+
+def start_metadata(args: argparse.Namespace) -> dict[str, str]:
+    """The recording's `created` time: the --start-time when one is given, so that the file can be made again bit
+    for bit; none (the writer's now) otherwise."""
+    return {} if args.start_time is None else {"created": iso_time(args.start_time)}
 
 
 def add_output_options(parser: argparse.ArgumentParser) -> None:
@@ -160,7 +255,7 @@ def read_recording(name: str, doing: str) -> RecordingReader:
         reader.close()
         raise
     if reader.recovered:
-        print(f"t4t-ar: warning: {terminal_safe(path)} is damaged; {doing} the {recovered} frames recovered",
+        print(f"t4t-ar: warning: {terminal_safe(path)} is damaged; {doing} the {plural(recovered, 'frame')} recovered",
               file=sys.stderr)
     return reader
 
@@ -177,8 +272,8 @@ def report_damage(recording, since_open: bool = False) -> None:
 
 
 def new_output(name: str, suffix: str, what: str, force: bool, inputs: Sequence[str | Path | None] = ()) -> Path:
-    """A file a command may write: its name ends in `suffix`, it is none of `inputs`, and it replaces a file only
-    with --force."""
+    """A file a command may write: its name ends in `suffix`, it is none of `inputs`, its folder exists, and it
+    replaces a file only with --force."""
     from t4t_ar.outputs import refuse_overwriting_inputs
 
     output = Path(name)
@@ -187,6 +282,8 @@ def new_output(name: str, suffix: str, what: str, force: bool, inputs: Sequence[
     refuse_overwriting_inputs([output], inputs)
     if output.exists() and not force:
         raise UserError(f"{output}: already exists (pass --force to replace it)")
+    if not output.parent.is_dir():
+        raise UserError(f"{output.parent}: no such folder for {what}")
     return output
 
 

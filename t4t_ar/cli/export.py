@@ -5,20 +5,25 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from t4t_ar.cli.common import UserError, read_recording, report_damage
+from t4t_ar.text import plural, terminal_safe
+
+if TYPE_CHECKING:
+    from t4t_ar.record import RecordingReader
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> None:
     """The export subcommand."""
     export = commands.add_parser("export", help="a recording as .rrd (Rerun, with a layout), PLY, PNG frames or MP4")
-    export.add_argument("recording", metavar="FILE.mcap")
+    export.add_argument("recording", metavar="FILE.mcap", help="the t4t-ar recording to export")
     export.add_argument("--rrd", metavar="OUT.rrd", help="Rerun recording: overlay, 3D world, guidance log, audio")
     export.add_argument("--ply", metavar="MAP.ply", help="the world map: majority-label voxels in palette colours")
     export.add_argument("--frames", metavar="DIR", help="what the wearer saw, one PNG a frame")
-    export.add_argument("--mp4", metavar="OUT.mp4", help="what the wearer saw, as a video")
-    export.add_argument("--palette", default="high-contrast",
-                        help="palette for recordings without overlays (default: high-contrast)")
+    export.add_argument("--mp4", metavar="OUT.mp4", help="what the wearer saw, as an H.264 video (plays in browsers)")
+    export.add_argument("--palette", help="palette to draw recordings without overlays and maps without point "
+                        "clouds (default: high-contrast)")
     export.add_argument("--force", action="store_true", help="replace output files that exist")
     export.set_defaults(handler=cmd_export)
 
@@ -28,13 +33,18 @@ def cmd_export(args: argparse.Namespace) -> None:
 
     from tqdm import tqdm
 
-    from t4t_ar.exports.pictures import export_ply, frame_rate, wearer_views, write_mp4, write_png_frames
+    from t4t_ar.exports.pictures import frame_rate, wearer_views, write_mp4, write_png_frames
     from t4t_ar.exports.rerun import export_rrd
+    from t4t_ar.exports.world_map import export_ply
     from t4t_ar.render.overlay import OverlayRenderer
-    from t4t_ar.render.palette import load_palette
+    from t4t_ar.render.palette import DEFAULT_PALETTE, load_palette
 
-    renderer = OverlayRenderer(load_palette(args.palette))
+    renderer = OverlayRenderer(load_palette(args.palette or DEFAULT_PALETTE))
     with read_recording(args.recording, "exporting") as reader:
+        if args.palette is not None and not _palette_draws(reader, outputs):
+            print(f"t4t-ar: warning: --palette {terminal_safe(args.palette)} changes nothing here: "
+                  f"{terminal_safe(reader.path.name)} holds the overlays and point clouds these exports show, and "
+                  "an .rrd is exported as recorded", file=sys.stderr)
 
         def bar(what: str):
             return tqdm(total=len(reader), unit="frame", desc=what, file=sys.stderr, leave=False)
@@ -45,16 +55,26 @@ def cmd_export(args: argparse.Namespace) -> None:
             print(f"wrote {outputs['rrd']} (open it with: rerun {outputs['rrd']})")
         if "ply" in outputs:
             voxels = export_ply(reader, renderer, outputs["ply"])
-            print(f"wrote {outputs['ply']}: {voxels} voxels")
+            print(f"wrote {outputs['ply']}: {plural(voxels, 'voxel')}")
         if "frames" in outputs:
             with bar("frames") as progress:
                 count = write_png_frames(_counted(wearer_views(reader, renderer), progress), outputs["frames"])
-            print(f"wrote {count} frames to {outputs['frames']}/")
+            print(f"wrote {plural(count, 'frame')} to {outputs['frames']}/")
         if "mp4" in outputs:
             with bar("mp4") as progress:
-                count = write_mp4(_counted(wearer_views(reader, renderer), progress), outputs["mp4"], frame_rate(reader))
-            print(f"wrote {outputs['mp4']}: {count} frames")
+                count = write_mp4(_counted(wearer_views(reader, renderer), progress), outputs["mp4"],
+                                  frame_rate(reader))
+            print(f"wrote {outputs['mp4']}: {plural(count, 'frame')}")
         report_damage(reader, since_open=True)
+
+
+def _palette_draws(reader: RecordingReader, outputs: dict[str, Path]) -> bool:
+    """Whether the palette draws anything in these outputs: overlays or map colours the recording lacks."""
+    from t4t_ar.record.schema import OVERLAY_TOPIC, POINTS_TOPIC
+
+    topics = reader.info().topics
+    needs = {"frames": OVERLAY_TOPIC, "mp4": OVERLAY_TOPIC, "ply": POINTS_TOPIC}
+    return any(needs[kind] not in topics for kind in outputs if kind in needs)
 
 
 def _counted(pictures, progress):

@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 from t4t_ar import __version__
 from t4t_ar.cli import export, model, palettes, recordings, run, training, view
-from t4t_ar.cli.common import USER_ERROR, Parser
+from t4t_ar.cli.common import USER_ERROR, Parser, describe_subcommands
 from t4t_ar.errors import UserError
 from t4t_ar.text import terminal_safe
 
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_parsers(commands)
     view.add_parsers(commands)
     recordings.add_info_parser(commands)
+    describe_subcommands(parser)
     return parser
 
 

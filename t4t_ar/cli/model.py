@@ -8,7 +8,12 @@ import os
 import sys
 
 from t4t_ar.cli.common import (
-    Parser, add_model_arguments, build_model_checked, new_output, parse_model_size, whole_number,
+    Parser,
+    add_model_arguments,
+    build_model_checked,
+    new_output,
+    parse_model_size,
+    whole_number,
 )
 from t4t_ar.text import terminal_safe
 
@@ -41,7 +46,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
                        "of --variant and --heads)")
     bench.add_argument("--backend", default="all", help="torch, onnxruntime, torch-bf16, or all: every one offered "
                        "on this CPU (bf16 only with AMX or AVX-512 BF16) (default: all)")
-    bench.add_argument("--threads", type=whole_number(1), default=os.cpu_count() or 1, help="threads (default: all cores)")
+    bench.add_argument("--threads", type=whole_number(1), default=os.cpu_count() or 1,
+                       help="threads (default: all cores)")
     bench.add_argument("--runs", type=whole_number(1), default=10, help="timed runs (default: 10)")
     bench.add_argument("--warmup", type=whole_number(0), default=3, help="untimed warm-up runs (default: 3)")
     bench.add_argument("--json", action="store_true", help="print JSON")

@@ -63,7 +63,7 @@ def _describe_check(report) -> str:
     for display, result in report.displays.items():
         judged = "" if display in report.judged else "  (not judged)"
         weakest = min(result.classes, key=lambda name: result.classes[name][0])
-        value, where = result.classes[weakest]
+        _, where = result.classes[weakest]
         lines.append(f"  {display:<8} min contrast {result.min_contrast:5.2f}:1 (needs {result.threshold:g}:1), "
                      f"weakest {weakest} on {where}{judged}")
         failing = [f"{name} {v:.2f} on {w}" for name, (v, w) in result.classes.items() if v < result.threshold]
@@ -112,7 +112,8 @@ def _preview_input(args: argparse.Namespace):
             frame = reader.frame(index)
             report_damage(reader)  # the damaged frames passed over to find a readable one
         if not frame.labels:
-            raise UserError(f"{source}: frame {index} has no labels to draw (record one with labels, e.g. t4t-ar synth)")
+            raise UserError(f"{source}: frame {index} has no labels to draw "
+                            "(record one with labels, e.g. t4t-ar synth)")
         return frame.rgb, frame.labels, frame.depth
     try:
         rgb, labels = read_image_with_labels(source, args.labels, args.general_labels)

@@ -8,11 +8,18 @@ import sys
 from pathlib import Path
 
 from t4t_ar.cli.common import (
-    UserError, add_output_options, add_source_options, check_source_options, parse_size, recording_path, report_damage,
+    UserError,
+    add_output_options,
+    add_source_options,
+    check_source_options,
+    parse_size,
+    recording_path,
+    report_damage,
+    start_metadata,
     synthetic_options,
 )
 from t4t_ar.sources import SOURCE_HELP
-from t4t_ar.text import shortened, terminal_safe
+from t4t_ar.text import plural, shortened, terminal_safe
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> None:
@@ -35,7 +42,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
 def add_info_parser(commands: argparse._SubParsersAction) -> None:
     """The info subcommand (listed last)."""
     info = commands.add_parser("info", help="what a recording holds, and what was recovered from a damaged one")
-    info.add_argument("recording", metavar="FILE.mcap")
+    info.add_argument("recording", metavar="FILE.mcap", help="the recording to describe (any MCAP file)")
     info.add_argument("--json", action="store_true", help="print JSON")
     info.add_argument("--check", action="store_true",
                       help="read every chunk and frame, and list the frames that are damaged")
@@ -49,7 +56,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     output = recording_path(args.output, args.force, source_inputs(args.source))
     check_source_options(args, args.source)
     source = open_source(args.source, frames=args.frames, depth_scale=args.depth_scale, **synthetic_options(args))
-    return _record(source, output)
+    return _record(source, output, start_metadata(args))
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
@@ -59,17 +66,17 @@ def cmd_synth(args: argparse.Namespace) -> int:
     width, height = parse_size(args.size)
     source = open_source(SYNTHETIC_PREFIX + args.scene, frames=args.frames or 90, size=(width, height),
                          **synthetic_options(args))
-    return _record(source, output)
+    return _record(source, output, start_metadata(args))
 
 
-def _record(source, output: Path) -> int:
+def _record(source, output: Path, metadata: dict[str, str]) -> int:
     """Write every frame of `source` to `output` with a progress bar; cut short, it keeps what was written."""
     from tqdm import tqdm
 
     from t4t_ar.outputs import WriteFailed, live_recording
 
     try:
-        with source, live_recording(output, {"source": source.description}) as writer, \
+        with source, live_recording(output, {"source": source.description} | metadata) as writer, \
                 tqdm(total=source.length, unit="frame", desc=output.name, file=sys.stderr) as bar:
             for frame in source:
                 writer.write_frame(frame)
@@ -79,7 +86,7 @@ def _record(source, output: Path) -> int:
         return 1
     if writer.frames == 0:
         raise UserError(f"{source.description}: no frames")
-    print(f"wrote {output}: {writer.frames} frames from {source.description}")
+    print(f"wrote {output}: {plural(writer.frames, 'frame')} from {source.description}")
     report_damage(source)  # a recording's damaged frames, skipped
     return 0
 
@@ -112,7 +119,8 @@ def _describe_recording(info) -> str:
     lines.append(f"  frames      {info.frames} over {info.duration_s:.2f} s{rate}")
     if info.intrinsics is not None:
         k = info.intrinsics
-        lines.append(f"  resolution  {info.width}x{info.height}; fx {k.fx:.1f}, fy {k.fy:.1f}, cx {k.cx:.1f}, cy {k.cy:.1f}")
+        lines.append(f"  resolution  {info.width}x{info.height}; "
+                     f"fx {k.fx:.1f}, fy {k.fy:.1f}, cx {k.cx:.1f}, cy {k.cy:.1f}")
     for key, name in (("source", "source"), ("software", "made by"), ("segmenter", "segmenter"),
                       ("palette", "palette")):
         if key in info.metadata:  # one line each: a newline from the file is shown, not obeyed
@@ -137,7 +145,7 @@ def _info_warning(info, total: int) -> str | None:
     """The one warning line of `info`: what a scan recovered, what a check found damaged, or no frames at all."""
     from t4t_ar.record.info import damage_line
 
-    parts = [f"recovered {info.frames} frames ({info.lost})"] if info.recovered else []
+    parts = [f"recovered {plural(info.frames, 'frame')} ({info.lost})"] if info.recovered else []
     if info.checked and info.damaged:
         parts.append(damage_line(info.damaged, total))
     if parts:
@@ -152,6 +160,7 @@ def _checked_text(info) -> str:
     from t4t_ar.record.info import frame_ranges
 
     if not info.damaged:
-        return f"all {info.frames} frames read"
-    return f"{info.frames} of {info.frames + len(info.damaged)} frames read; damaged: {frame_ranges(info.damaged)}"
+        return f"all {plural(info.frames, 'frame')} read"
+    return (f"{info.frames} of {plural(info.frames + len(info.damaged), 'frame')} read; "
+            f"damaged: {frame_ranges(info.damaged)}")
 

@@ -6,13 +6,26 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from t4t_ar.cli.common import (
-    UserError, add_source_options, check_source_options, positive_number, recording_path, synthetic_options, whole_number,
+    UserError,
+    add_source_options,
+    add_start_time_option,
+    check_source_options,
+    new_output,
+    positive_number,
+    recording_path,
+    start_metadata,
+    synthetic_options,
+    whole_number,
 )
 from t4t_ar.cli.view import add_server_options
 from t4t_ar.sources import SOURCE_HELP, SYNTHETIC_PREFIX
 from t4t_ar.text import plural
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 DEMO_SCENE = "corridor-glass-door"
 DEMO_FRAMES = 150
@@ -25,7 +38,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
     run = commands.add_parser("run", help="the perception pipeline: segment, analyse, guide, fuse, record")
     run.add_argument("source", metavar="SOURCE", help=SOURCE_HELP)
     run.add_argument("-o", "--output", help=f"the .mcap to write (default: {RUN_OUTPUT}, numbered if taken)")
-    run.add_argument("--force", action="store_true", help="replace the output file if it exists")
+    run.add_argument("--force", action="store_true",
+                     help="replace the output files (the recording, the --ply map) if they exist")
     add_source_options(run, "frames to process (synthetic: to render, default 90)")
     _add_pipeline_options(run)
     run.set_defaults(handler=cmd_run)
@@ -33,9 +47,11 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
     demo = commands.add_parser("demo", help=f"synthesise {DEMO_SCENE}, run the pipeline with the bundled demo "
                                "weights, and print the command to view it")
     demo.add_argument("-o", "--output", help=f"the .mcap to write (default: {DEMO_OUTPUT}, numbered if taken)")
-    demo.add_argument("--force", action="store_true", help="replace the output file if it exists")
+    demo.add_argument("--force", action="store_true",
+                      help="replace the output files (the recording, the --ply map) if they exist")
     demo.add_argument("--frames", type=whole_number(1), default=DEMO_FRAMES, help=f"frames (default: {DEMO_FRAMES})")
     demo.add_argument("--seed", type=int, default=0, help="scene seed (default: 0)")
+    add_start_time_option(demo)
     _add_pipeline_options(demo)
     demo.set_defaults(handler=cmd_demo)
 
@@ -49,7 +65,8 @@ def _add_pipeline_options(parser: argparse.ArgumentParser) -> None:
                         help="run weights known to be untrained (an export of --weights random, ImageNet encoder "
                              "weights alone)")
     parser.add_argument("--palette", default="high-contrast", help="overlay palette name or file")
-    parser.add_argument("--interval", type=positive_number("seconds"), default=2.0, help="seconds between announcements (default: 2)")
+    parser.add_argument("--interval", type=positive_number("seconds"), default=2.0,
+                        help="seconds between announcements (default: 2)")
     parser.add_argument("--segment-every", type=_every, default=None, metavar="auto|K",
                         help="auto (default): the network runs in its own worker on the newest frame whenever it is "
                              "free, and frames in between get its labels reprojected (which frames it sees depends "
@@ -84,6 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from t4t_ar.outputs import source_inputs
     from t4t_ar.source_names import open_source
 
+    _check_segmenter_options(args)
     inputs = [*source_inputs(args.source), args.weights, args.palette]
     output = _output(args.output, RUN_OUTPUT, args.force, inputs)
     check_source_options(args, args.source)
@@ -94,10 +112,22 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from t4t_ar.source_names import open_source
 
+    _check_segmenter_options(args)
     inputs = [args.weights, args.palette]
     output = _output(args.output, DEMO_OUTPUT, args.force, inputs)
-    source = open_source(SYNTHETIC_PREFIX + DEMO_SCENE, frames=args.frames, seed=args.seed)
+    source = open_source(SYNTHETIC_PREFIX + DEMO_SCENE, frames=args.frames, seed=args.seed, start_ns=args.start_time)
     return _run(source, output, args, inputs)
+
+
+def _check_segmenter_options(args: argparse.Namespace) -> None:
+    """UserError for a network option given with the oracle, which runs no network."""
+    if args.segmenter != "oracle":
+        return
+    for flag, given in (("--weights", args.weights), ("--allow-untrained", args.allow_untrained),
+                        ("--threads", args.threads)):
+        if given:
+            raise UserError(f"{flag}: the oracle segmenter runs no network (it draws the source's own labels); "
+                            "leave it out, or choose a network segmenter")
 
 
 def _output(name: str | None, default: str, force: bool, inputs: list) -> Path:
@@ -129,7 +159,7 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
     options = PipelineOptions(segment_every=args.segment_every, colour_by=args.colour_by)
     guidance = GuidanceConfig(interval_s=args.interval)
     palette = load_palette(args.palette)
-    ply = _ply_path(args.ply, inputs)
+    ply = _ply_path(args.ply, args.force, inputs)
     try:
         segmenter = open_segmenter(args.segmenter, args.weights, args.threads, args.allow_untrained)
     except UntrainedWeightsError as error:
@@ -137,7 +167,7 @@ def _run(source, output: Path, args: argparse.Namespace, inputs: list) -> int:
     pipeline = Pipeline(segmenter, OverlayRenderer(palette), guidance, options,
                         warn=lambda text: tqdm.write(f"t4t-ar: warning: {text}", file=sys.stderr))
     metadata = {"source": source.description, "segmenter": segmenter.description, "palette": palette.name,
-                "command": "t4t-ar " + " ".join(sys.argv[1:])} | _weights_metadata(args)
+                "command": "t4t-ar " + " ".join(sys.argv[1:])} | _weights_metadata(args) | start_metadata(args)
     bar = _LazyBar(total=source.length, unit="frame", desc=output.name, file=sys.stderr, disable=args.json)
     live = LiveView(args, palette, source.description) if args.view else None
 
@@ -228,7 +258,8 @@ class _LazyBar:
     """A tqdm bar that appears with the first processed frame, so that an error before it stays one line."""
 
     def __init__(self, **options) -> None:
-        self.options, self.bar = options, None
+        self.options = options
+        self.bar: tqdm | None = None
 
     def update(self) -> None:
         if self.bar is None:
@@ -242,18 +273,9 @@ class _LazyBar:
             self.bar.close()
 
 
-def _ply_path(name: str | None, inputs: list) -> Path | None:
-    from t4t_ar.outputs import refuse_overwriting_inputs
-
-    if name is None:
-        return None
-    path = Path(name)
-    if path.suffix.lower() != ".ply":
-        raise UserError(f"{path}: the map's name must end in .ply")
-    refuse_overwriting_inputs([path], inputs)
-    if not path.parent.is_dir():
-        raise UserError(f"{path.parent}: no such folder for the map")
-    return path
+def _ply_path(name: str | None, force: bool, inputs: list) -> Path | None:
+    """The --ply map to write, checked as every output is (--force replaces it too)."""
+    return None if name is None else new_output(name, ".ply", "the map", force, inputs)
 
 
 def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Path | None) -> str:
@@ -285,6 +307,6 @@ def describe_summary(summary, output: Path, source: str, segmenter: str, ply: Pa
         lines.append(f"              \"{text}\"")
     if len(summary.spoken) > 8:
         lines.append(f"              ... and {len(summary.spoken) - 8} more")
-    lines.append(f"  world map   {summary.map_voxels} voxels" + (f", written to {ply}" if ply else ""))
+    lines.append(f"  world map   {plural(summary.map_voxels, 'voxel')}" + (f", written to {ply}" if ply else ""))
     lines.append(f"view it with: t4t-ar view {output}")
     return "\n".join(lines)

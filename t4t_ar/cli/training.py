@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from t4t_ar.cli.common import UserError, parse_model_size, positive_number, whole_number
+from t4t_ar.cli.common import UserError, new_output, parse_model_size, positive_number, whole_number
 
 
 def add_parsers(commands: argparse._SubParsersAction) -> None:
@@ -33,7 +33,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--weights", help="checkpoint (default: the bundled demo weights)")
     evaluate.add_argument("--allow-untrained", action="store_true",
                           help="evaluate ImageNet encoder weights alone (their decoder untrained)")
-    evaluate.add_argument("--dataset", required=True, choices=("trans10k", "stanford2d3d", "synthetic"))
+    evaluate.add_argument("--dataset", required=True, choices=("trans10k", "stanford2d3d", "synthetic"),
+                          help="the dataset to score on (synthetic: walks rendered now, unless --root names a cache)")
     evaluate.add_argument("--root", help="dataset root (a synthetic cache for synthetic; default: rendered now)")
     evaluate.add_argument("--split", help="split (default: test)")
     evaluate.add_argument("--scene", default="all", help="synthetic scene, or all (default: all)")
@@ -48,6 +49,7 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--json", action="store_true",
                           help="print {head: {pixAcc, mIoU, per_class}}, and per_scene for --scene all")
     evaluate.add_argument("--sheet", metavar="PNG", help="also draw truth and predictions of a few images here")
+    evaluate.add_argument("--force", action="store_true", help="replace the sheet if it exists")
     train.set_defaults(handler=cmd_train)
     evaluate.set_defaults(handler=cmd_eval)
 
@@ -55,8 +57,8 @@ def add_parsers(commands: argparse._SubParsersAction) -> None:
 def cmd_train(args: argparse.Namespace) -> None:
     import dataclasses
 
-    from t4t_ar.train.config import load_config, run_folder
-    from t4t_ar.train.engine import distributed_from_environment, train
+    from t4t_ar.train.config import DatasetConfig, load_config, run_folder
+    from t4t_ar.train.engine import MissingInitError, distributed_from_environment, train
 
     iterations = 0 if args.epochs is not None and args.iterations is None else args.iterations  # epochs count
     overrides = {"iterations": iterations, "epochs": args.epochs, "batch_size": args.batch_size,
@@ -65,12 +67,17 @@ def cmd_train(args: argparse.Namespace) -> None:
                  "init": ("" if args.init.lower() == "none" else args.init) if args.init else None}
     config = load_config(args.config, overrides)
     roots = {"trans10k": args.trans10k, "stanford2d3d": args.stanford2d3d}
-    config = dataclasses.replace(config, **{
-        role: tuple(dataclasses.replace(entry, root=roots[entry.kind]) if roots.get(entry.kind) else entry
-                    for entry in getattr(config, role)) for role in ("train", "val")})
+
+    def rooted(entries: tuple[DatasetConfig, ...]) -> tuple[DatasetConfig, ...]:
+        return tuple(dataclasses.replace(entry, root=roots[entry.kind]) if roots.get(entry.kind) else entry
+                     for entry in entries)
+
+    config = dataclasses.replace(config, train=rooted(config.train), val=rooted(config.val))
     output = run_folder(config, args.output)
     try:
         result = train(config, output, resume=args.resume, device=args.device)
+    except MissingInitError as error:
+        raise UserError(f"{error}; pass --init FILE, or --init none to train from scratch") from None
     except KeyboardInterrupt as stop:
         raise KeyboardInterrupt(f"{stop}; continue it with --resume" if str(stop) else "") from None
     if not distributed_from_environment().is_main:
@@ -96,8 +103,7 @@ def cmd_eval(args: argparse.Namespace) -> None:
         raise UserError(f"{weights}: ImageNet encoder weights leave the decoder untrained: scores would mean "
                         "nothing; pass --allow-untrained to evaluate them anyway")
     size = parse_model_size(args.size) if args.size else input_size(meta)
-    if args.sheet and Path(args.sheet).suffix.lower() != ".png":
-        raise UserError(f"{args.sheet}: the sheet is a PNG; give a name ending in .png")
+    sheet = new_output(args.sheet, ".png", "the sheet", args.force, [weights]) if args.sheet else None
     dataset, what = _eval_dataset(args)
     heads = [head for head in model.head_names if head in dataset.heads]
     if not heads:
@@ -111,8 +117,8 @@ def cmd_eval(args: argparse.Namespace) -> None:
                                           progress=not args.json)
     results, per_scene = summarise(overall), {scene: summarise(matrices) for scene, matrices in by_scene.items()}
     seconds = time.perf_counter() - began
-    if args.sheet:
-        _write_sheet(Path(args.sheet), model, dataset, heads, size, f"{describe_weights(weights, meta)} on {what}")
+    if sheet is not None:
+        _write_sheet(sheet, model, dataset, heads, size, f"{describe_weights(weights, meta)} on {what}")
     if args.json:
         print(json.dumps({**results, **({"per_scene": per_scene} if scenes else {})}, indent=2))
         return

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from t4t_ar.cli.common import UserError, read_recording, whole_number
-from t4t_ar.text import terminal_safe
+from t4t_ar.text import plural, terminal_safe
 from t4t_ar.viewer.serving import DEFAULT_PORT, LOOPBACK, ServedPage, ServingError
 
 if TYPE_CHECKING:
@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 def add_parsers(commands: argparse._SubParsersAction) -> None:
     """The view subcommand."""
     view = commands.add_parser("view", help="a recording in the browser: world view, wearer view, palette panel")
-    view.add_argument("recording", metavar="FILE.mcap")
+    view.add_argument("recording", metavar="FILE.mcap", help="the t4t-ar recording to show")
     view.add_argument("--palette", default="high-contrast", help="palette to start with (default: high-contrast)")
     view.add_argument("--wearer", action="store_true", help="start in the wearer view (HoloLens-like)")
     view.add_argument("--display", choices=("video", "optical"),
@@ -33,10 +33,11 @@ def add_server_options(parser: argparse.ArgumentParser) -> None:
     """--host, --port, --palettes, --no-token, --allow-save and --text-size, shared by view and run --view."""
     parser.add_argument("--host", default=LOOPBACK,
                         help=f"address to serve on (default: {LOOPBACK}, this machine only)")
-    parser.add_argument("--port", type=whole_number(0), default=DEFAULT_PORT, help=f"port (default: {DEFAULT_PORT}; the next "
-                        "free one if taken)")
+    parser.add_argument("--port", type=whole_number(0), default=DEFAULT_PORT,
+                        help=f"port (default: {DEFAULT_PORT}; the next free one if taken)")
     parser.add_argument("--palettes", metavar="DIR",
-                        help="where the palette panel finds and saves palettes (default: ~/.local/share/t4t-ar/palettes)")
+                        help="where the palette panel finds and saves palettes "
+                             "(default: ~/.local/share/t4t-ar/palettes)")
     parser.add_argument("--no-token", action="store_true",
                         help="serve without the token in the address (kiosk use; this machine only)")
     parser.add_argument("--allow-save", action="store_true",
@@ -78,8 +79,8 @@ def cmd_view(args: argparse.Namespace) -> None:
 
     palette, palette_dir = load_palette(args.palette), palette_folder(args.palettes)
     with read_recording(args.recording, "showing") as reader:
-        notes = [f"{reader.path.name} is damaged: showing the {len(reader)} frames recovered"] if reader.recovered \
-            else []
+        notes = [f"{reader.path.name} is damaged: showing the {plural(len(reader), 'frame')} recovered"] \
+            if reader.recovered else []
         page = serve_page(args)
         serve_recording(page, reader, palette, palette_dir, notes, wearer=args.wearer, display=args.display)
 
@@ -92,7 +93,7 @@ def serve_recording(page: ServedPage, reader: RecordingReader, palette: Palette,
     viewer, loader = open_recording(page.server, reader, palette, palette_dir, notes, can_save=page.can_save,
                                     text_size=page.text_size, **view_options)
     try:
-        serve(page, f"{terminal_safe(reader.path.name)}: {len(reader)} frames")
+        serve(page, f"{terminal_safe(reader.path.name)}: {plural(len(reader), 'frame')}")
     finally:  # the viewer's threads first: a frame drawn after the server stopped makes viser warn
         viewer.close()
         loader.stop()

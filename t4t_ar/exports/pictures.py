@@ -1,4 +1,4 @@
-"""Exports of a recording: the wearer's view as PNG frames or an MP4 video, and the world map as PLY.
+"""Exports of what the wearer saw: the overlay of each frame as PNG frames or an H.264 MP4 video.
 
 The wearer's view of a frame is the overlay the pipeline recorded; a recording without overlays (raw RGB-D from
 `t4t-ar synth` or `record`) gets one drawn from its labels by a palette, and one without labels its colour.
@@ -9,25 +9,23 @@ from __future__ import annotations
 import os
 import shutil
 from collections.abc import Iterator
+from fractions import Fraction
 from pathlib import Path
+from typing import Final
 
 import cv2
 import numpy as np
 
 from t4t_ar.outputs import FRAME_NAME, own_frames, replaced_when_done
-from t4t_ar.perception.fusion import PointCloud, VoxelMap, frame_cloud, write_ply
 from t4t_ar.record.codec import decode_rgb
 from t4t_ar.record.errors import RecordingError
-from t4t_ar.record.points import decode_points
 from t4t_ar.record.reader import RecordingReader
-from t4t_ar.record.schema import OVERLAY_TOPIC, POINTS_TOPIC
+from t4t_ar.record.schema import OVERLAY_TOPIC
 from t4t_ar.render.overlay import OverlayRenderer
 
-MP4_CODEC = "mp4v"
-"""MPEG-4 Part 2, which the OpenCV wheels' FFmpeg writes without any codec installed on the system."""
+MP4_CODEC: Final = "libx264"
+"""H.264 (yuv420p), what browsers play, by the x264 that PyAV's wheels bundle: nothing to install on the system."""
 DEFAULT_FPS = 30.0
-MAP_STRIDE = 8
-"""Every 8th pixel of a frame's depth joins the map when the recording has no point clouds."""
 FRAMES_STAGING = ".t4t-ar-frames.partial"
 """The folder, inside the frames folder, where new frames wait until all of them are written."""
 
@@ -96,8 +94,8 @@ def _write_pngs(pictures: Iterator[np.ndarray], folder: Path) -> int:
 
 
 def write_mp4(pictures: Iterator[np.ndarray], path: Path, fps: float) -> int:
-    """Writes the pictures as an MP4 video at `fps` (under a temporary name until done); returns the frame count."""
-    with replaced_when_done(path) as partial:  # which keeps .mp4 at the end: OpenCV picks the container by it
+    """Writes the pictures as an H.264 MP4 at `fps` (under a temporary name until done); returns the frame count."""
+    with replaced_when_done(path) as partial:
         count = _write_video(pictures, partial, fps)
         if count == 0:
             raise RecordingError(f"{path}: no frames to write")
@@ -105,21 +103,41 @@ def write_mp4(pictures: Iterator[np.ndarray], path: Path, fps: float) -> int:
 
 
 def _write_video(pictures: Iterator[np.ndarray], path: Path, fps: float) -> int:
-    writer = None
+    import av  # here, not above: only this export needs FFmpeg
+
+    # A frame rate the MP4's time base can hold exactly (29.97 as 30000/1001), never 0 for a very slow recording.
+    rate = max(Fraction(fps).limit_denominator(1001), Fraction(1, 1001))
     count = 0
-    try:
+    # +faststart moves the index before the frames, so that a browser starts playing before the whole file has come.
+    with av.open(str(path), "w", format="mp4", options={"movflags": "+faststart"}) as container:
+        stream = None
         for picture in pictures:
-            if writer is None:
-                height, width = picture.shape[:2]
-                writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*MP4_CODEC), fps, (width, height))
-                if not writer.isOpened():
-                    raise RecordingError(f"{path}: OpenCV could not open an MP4 writer")
-            writer.write(cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+            picture = _even_sides(picture)
+            if stream is None:
+                stream = container.add_stream(MP4_CODEC, rate=rate)
+                stream.height, stream.width = picture.shape[:2]
+                stream.pix_fmt = "yuv420p"
+                # FFmpeg's AVCOL_SPC_SMPTE170M and AVCOL_RANGE_MPEG: BT.601 colours in the limited (TV) range, which
+                # OpenCV's conversion below writes, and players would otherwise guess (as BT.709 for HD, some do)
+                stream.codec_context.colorspace = 6
+                stream.codec_context.color_range = 1
+            # OpenCV, not FFmpeg's swscale: it averages each 2x2 block's colour, which keeps the overlay's fine
+            # hatching far better (about a third less error on the high-contrast palette).
+            planes: np.ndarray = cv2.cvtColor(picture, cv2.COLOR_RGB2YUV_I420)
+            frame = av.VideoFrame.from_ndarray(planes, format="yuv420p")
+            frame.pts = count
+            container.mux(stream.encode(frame))
             count += 1
-    finally:
-        if writer is not None:
-            writer.release()
+        if stream is not None:
+            container.mux(stream.encode())  # what the encoder still holds back for its look-ahead
     return count
+
+
+def _even_sides(picture: np.ndarray) -> np.ndarray:
+    """The picture with even sides, as yuv420p needs: an odd side gets a copy of its last row or column."""
+    # Padded, not cropped: every pixel the wearer saw stays in the video, and the copy shows no seam.
+    height, width = picture.shape[:2]
+    return np.pad(picture, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")
 
 
 def frame_rate(reader: RecordingReader) -> float:
@@ -129,31 +147,3 @@ def frame_rate(reader: RecordingReader) -> float:
         return DEFAULT_FPS
     duration = (times[-1] - times[0]) / 1e9
     return (len(reader) - 1) / duration if duration > 0 else DEFAULT_FPS
-
-
-def world_map(reader: RecordingReader, renderer: OverlayRenderer, voxel_m: float = 0.05) -> PointCloud:
-    """The majority-label voxel map of the recording's point clouds, or of its depth and poses without them."""
-    world = VoxelMap(voxel_m)
-    for _topic, time_ns, message in reader.messages([POINTS_TOPIC]):
-        try:
-            world.integrate(decode_points(message))
-        except RecordingError as error:  # a malformed cloud costs its frame only
-            reader.mark_damaged(time_ns, str(error))
-    if len(world) == 0:
-        for frame in reader:
-            if frame.pose is None:
-                continue
-            regions = renderer.regions(frame.labels) if frame.labels else None
-            world.integrate(frame_cloud(frame.depth, frame.intrinsics, frame.pose.world_from_camera, frame.rgb,
-                                        regions, renderer.tables.colour if regions is not None else None,
-                                        stride=MAP_STRIDE))
-    return world.cloud()
-
-
-def export_ply(reader: RecordingReader, renderer: OverlayRenderer, path: Path) -> int:
-    """Writes the world map as PLY; returns its voxel count (RecordingError when nothing could be mapped)."""
-    cloud = world_map(reader, renderer)
-    if len(cloud) == 0:
-        raise RecordingError(f"{reader.path}: nothing to map (no point clouds, and no frame with a pose and depth)")
-    write_ply(cloud, path)
-    return len(cloud)

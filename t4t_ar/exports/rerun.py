@@ -24,7 +24,14 @@ from t4t_ar.record.events import decode_audio
 from t4t_ar.record.points import decode_points
 from t4t_ar.record.reader import RecordingReader
 from t4t_ar.record.schema import (
-    AUDIO_TOPIC, CALIBRATION_TOPIC, DEPTH_TOPIC, GUIDANCE_TOPIC, OVERLAY_TOPIC, POINTS_TOPIC, RGB_TOPIC, TF_TOPIC,
+    AUDIO_TOPIC,
+    CALIBRATION_TOPIC,
+    DEPTH_TOPIC,
+    GUIDANCE_TOPIC,
+    OVERLAY_TOPIC,
+    POINTS_TOPIC,
+    RGB_TOPIC,
+    TF_TOPIC,
     label_head,
 )
 from t4t_ar.render.label_maps import class_colours

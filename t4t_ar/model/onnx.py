@@ -61,6 +61,7 @@ def export_onnx(model: Trans4Trans, path: str | Path, size: int | tuple[int, int
             dynamo=True,
             verbose=False,
         )
+    assert program is not None  # export returns the program whenever dynamo=True
     proto = program.model_proto
     metadata = {
         "variant": model.variant,
@@ -70,7 +71,7 @@ def export_onnx(model: Trans4Trans, path: str | Path, size: int | tuple[int, int
         "trained": trained,
     }
     proto.metadata_props.add(key=METADATA_KEY, value=json.dumps(metadata))
-    partial = path.with_name(path.name + ".partial")
+    partial = path.with_name(f"{path.name}.{os.getpid()}.partial")  # two processes exporting at once write apart
     onnx.save(proto, partial)
     partial.replace(path)
     return path

@@ -1,4 +1,4 @@
-"""The model's input: RGB resized (bilinear) and normalised with the ImageNet mean and std, as SPEC.md says."""
+"""The model's input: RGB resized (bilinear) and normalised with the ImageNet mean and std, as docs/model.md says."""
 
 from __future__ import annotations
 

@@ -43,6 +43,8 @@ class TPMBlock(TransformerLayer):
 class TPMDecoder(nn.Module):
     """Four TPMs, one per encoder stage, fused at stride 4, then a 1x1 classifier."""
 
+    head1: TPMBlock  # set in __init__, as head1 to head4
+
     def __init__(self, num_classes: int, embed_dim: int = 64) -> None:
         super().__init__()
         for stage, (channels, sr) in enumerate(zip(CHANNELS, TPM_SR_RATIOS), start=1):

@@ -46,9 +46,10 @@ def check_input_size(height: int, width: int) -> None:
 
 def check_embed_dim(embed_dim: object) -> None:
     """Raise ModelConfigError unless `embed_dim` is an even whole number from 2 to 256."""
-    whole = isinstance(embed_dim, int) and not isinstance(embed_dim, bool)
-    if not whole or embed_dim % 2 or not 2 <= embed_dim <= MAX_EMBED_DIM:
-        raise ModelConfigError(f"embed_dim must be an even number from 2 to {MAX_EMBED_DIM}, got {reprlib.repr(embed_dim)}")
+    if (isinstance(embed_dim, bool) or not isinstance(embed_dim, int)
+            or embed_dim % 2 or not 2 <= embed_dim <= MAX_EMBED_DIM):
+        raise ModelConfigError(f"embed_dim must be an even number from 2 to {MAX_EMBED_DIM}, "
+                               f"got {reprlib.repr(embed_dim)}")
 
 
 class Trans4Trans(nn.Module):

@@ -25,12 +25,19 @@ from collections.abc import Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from t4t_ar.perception.segmentation import from_logits
 from t4t_ar.perception.segmenter import (
-    BACKENDS, NetworkSegmenter, OnnxRuntimeSegmenter, OracleSegmenter, Segmenter, SegmenterError, TorchSegmenter,
+    BACKENDS,
+    NetworkSegmenter,
+    OnnxRuntimeSegmenter,
+    OracleSegmenter,
+    Segmenter,
+    SegmenterError,
+    TorchSegmenter,
     onnx_cache_path,
 )
 
@@ -110,8 +117,8 @@ def open_fastest(weights: str | Path | None = None, threads: int | None = None, 
     key = choice_key(path, size, threads)
     chosen = read_choice(record_path, key)
     if chosen is not None:
-        return _auto(open_segmenter(chosen, path, threads, allow_untrained, cache, loaded))
-    candidates = {name: open_segmenter(name, path, threads, allow_untrained, cache, loaded) for name in key["variants"]}
+        return _auto(_open_network(chosen, path, threads, allow_untrained, cache, loaded))
+    candidates = {name: _open_network(name, path, threads, allow_untrained, cache, loaded) for name in key["variants"]}
     print(f"t4t-ar: choosing the fastest backend for this machine once ({', '.join(candidates)} at "
           f"{size[1]}x{size[0]}, {key['threads']} threads; kept in {record_path})", file=sys.stderr)
     trials = measure(candidates, held_out_inputs(size))
@@ -137,7 +144,7 @@ def choice_path(weights: Path, size: tuple[int, int], cache: Path | None = None)
     return onnx.with_name(onnx.stem + ".backend.json")
 
 
-def choice_key(weights: Path, size: tuple[int, int], threads: int | None) -> dict[str, object]:
+def choice_key(weights: Path, size: tuple[int, int], threads: int | None) -> dict[str, Any]:
     """What the choice depends on, the measurement's own conditions included: a run whose key differs measures
     again."""
     import onnxruntime
@@ -152,7 +159,7 @@ def choice_key(weights: Path, size: tuple[int, int], threads: int | None) -> dic
             "beside": {"frame": list(BUSY_FRAME), "python_steps": BUSY_PYTHON_STEPS}}
 
 
-def read_choice(path: Path, key: Mapping[str, object]) -> str | None:
+def read_choice(path: Path, key: Mapping[str, Any]) -> str | None:
     """The variant kept in `path` for `key`, or None (no file, an unreadable one, another key, an unknown variant)."""
     try:
         record = json.loads(path.read_text())
@@ -237,6 +244,12 @@ def open_segmenter(backend: str = "auto", weights: str | Path | None = None, thr
         return OracleSegmenter()
     if backend == "auto":
         return open_fastest(weights, threads, allow_untrained, cache)
+    return _open_network(backend, weights, threads, allow_untrained, cache, loaded)
+
+
+def _open_network(backend: str, weights: str | Path | None, threads: int | None, allow_untrained: bool,
+                  cache: Path | None, loaded: tuple | None) -> NetworkSegmenter:
+    """The segmenter of one network variant (torch, torch-bf16 or onnxruntime); see `open_segmenter`."""
     if backend in ("torch", "torch-bf16"):
         return TorchSegmenter(weights, threads, allow_untrained, backend.partition("-")[2] or "fp32", loaded)
     if backend == "onnxruntime":

@@ -28,6 +28,24 @@ _KEY_MASK = (1 << KEY_BITS) - 1
 
 
 @dataclass(frozen=True)
+class MapConfig:
+    """How the world map is made: every `stride`-th pixel of a frame's depth, in voxels of `voxel_m` metres, at
+    most `max_voxels` of them."""
+
+    stride: int = 8
+    voxel_m: float = 0.05
+    max_voxels: int = 300_000
+
+    def new_map(self) -> VoxelMap:
+        """An empty map of this voxel size and cap."""
+        return VoxelMap(self.voxel_m, self.max_voxels)
+
+
+MAP = MapConfig()
+"""The one world map: the pipeline's, the viewer's and the exports' (a run's options may change its stride)."""
+
+
+@dataclass(frozen=True)
 class PointCloud:
     """Points in the world frame (float32 Nx3) with colours (uint8 Nx3) and region ids (uint8 N, 0 = none)."""
 
@@ -46,7 +64,7 @@ def empty_cloud() -> PointCloud:
 
 def frame_cloud(analysis_depth: np.ndarray, intrinsics: CameraIntrinsics, world_from_camera: np.ndarray,
                 rgb: np.ndarray, regions: np.ndarray | None = None, colour_table: np.ndarray | None = None,
-                stride: int = 4, max_depth_m: float = 8.0) -> PointCloud:
+                stride: int = MAP.stride, max_depth_m: float = 8.0) -> PointCloud:
     """Every `stride`-th pixel with depth in (0, max_depth_m], in the world, coloured by palette or camera."""
     size = (intrinsics.height, intrinsics.width)
     for name, image in (("depth", analysis_depth), ("rgb", rgb), ("regions", regions)):
@@ -104,7 +122,7 @@ class VoxelMap:
     surroundings always enter the map.
     """
 
-    def __init__(self, voxel_m: float = 0.05, max_voxels: int = 300_000) -> None:
+    def __init__(self, voxel_m: float = MAP.voxel_m, max_voxels: int = MAP.max_voxels) -> None:
         if not (voxel_m > 0 and max_voxels > 0):
             raise ValueError(f"voxel size and cap must be positive, got {voxel_m} m and {max_voxels}")
         self.voxel_m, self.max_voxels = float(voxel_m), int(max_voxels)
@@ -221,6 +239,11 @@ def _grown(array: np.ndarray, capacity: int) -> np.ndarray:
     return grown
 
 
+def _tensor(array: np.ndarray) -> o3d.core.Tensor:
+    """A copy of `array` as an open3d tensor."""
+    return o3d.core.Tensor(array)  # type: ignore[call-overload]  # open3d's stubs lack dtype's and device's defaults
+
+
 def write_ply(cloud: PointCloud, path: str | Path) -> Path:
     """Writes a binary PLY (positions, colours, and labels as the vertex property `labels`) and returns its path.
 
@@ -232,11 +255,12 @@ def write_ply(cloud: PointCloud, path: str | Path) -> Path:
     # open3d picks the format by extension, so the partial file keeps ".ply" at the end.
     partial = path.with_name(path.stem + ".partial.ply")
     tensor = o3d.t.geometry.PointCloud()
-    tensor.point.positions = o3d.core.Tensor(np.ascontiguousarray(cloud.points, np.float32))
-    tensor.point.colors = o3d.core.Tensor(np.ascontiguousarray(cloud.colours, np.uint8))
-    tensor.point.labels = o3d.core.Tensor(np.ascontiguousarray(cloud.labels, np.uint8).reshape(-1, 1))
+    tensor.point.positions = _tensor(np.ascontiguousarray(cloud.points, np.float32))
+    tensor.point.colors = _tensor(np.ascontiguousarray(cloud.colours, np.uint8))
+    tensor.point.labels = _tensor(np.ascontiguousarray(cloud.labels, np.uint8).reshape(-1, 1))
     try:
-        if not o3d.t.io.write_point_cloud(str(partial), tensor, write_ascii=False):
+        # A str, which the older open3d releases this project allows take too; newer stubs say PathLike only.
+        if not o3d.t.io.write_point_cloud(str(partial), tensor, write_ascii=False):  # type: ignore[arg-type]
             raise OSError(f"open3d could not write {partial}")
         os.replace(partial, path)
     finally:
@@ -248,7 +272,7 @@ def read_ply(path: str | Path) -> PointCloud:
     """Reads a PLY point cloud; colours and labels the file lacks come back as zeros."""
     if not Path(path).is_file():
         raise FileNotFoundError(f"no point cloud at {path}")
-    tensor = o3d.t.io.read_point_cloud(str(path))
+    tensor = o3d.t.io.read_point_cloud(str(path))  # type: ignore[arg-type]  # a str, as in write_ply
     points = tensor.point.positions.numpy().astype(np.float32) if "positions" in tensor.point else np.zeros((0, 3))
     count = len(points)
     colours = tensor.point.colors.numpy() if "colors" in tensor.point else np.zeros((count, 3), np.uint8)

@@ -148,7 +148,7 @@ class GlassTracker:
                 and _sees(plane, region, pose)]
         sighting = None if region.fit is None else _sighting(region, pose)
         match = None if sighting is None else self._match(sighting, region.kind)
-        if match is not None and (match.confirmed or not seen):
+        if match is not None and sighting is not None and (match.confirmed or not seen):
             match.add(sighting, self._frame)
         elif sighting is not None and not seen:
             match = self._start(region.kind, sighting)
@@ -198,21 +198,24 @@ def _compatible(first: str, second: str) -> bool:
 def _sighting(region: RegionGlass, pose: np.ndarray) -> _Sighting | None:
     """The region's own fit in the world with its extent and its points, None when its rays do not meet the plane
     or hardly any of its points lie on it."""
-    world = _on_plane(region.rays, region.fit, pose)
+    fit = region.fit
+    if fit is None:
+        return None
+    world = _on_plane(region.rays, fit, pose)
     if world is None:
         return None
     rotation, translation = pose[:3, :3], pose[:3, 3]
-    normal = rotation @ np.asarray(region.fit[:3], np.float64)
+    normal = rotation @ np.asarray(fit[:3], np.float64)
     scale = float(np.linalg.norm(normal[:2]))
     if scale < 0.5:  # not vertical in the world: fitted with another pose's up
         return None
-    offset = (region.fit[3] - float(normal @ translation)) / scale
+    offset = (fit[3] - float(normal @ translation)) / scale
     normal = normal[:2] / scale
     along = _along(world, normal)
     order = np.argsort(along, kind="stable")
     last = len(order) - 1
     ends = world[order[[int(0.02 * last), int(0.98 * last)]], :2]
-    camera, tolerance = plane_inliers(region.evidence, region.fit)
+    camera, tolerance = plane_inliers(region.evidence, fit)
     if len(camera) < 2:
         return None
     points = (camera @ rotation.T + translation)[:, :2]

@@ -239,7 +239,7 @@ class Guide:
         follow it when the repetition rule holds it back (a glass door in a glass wall gets its turn)."""
         shares = {name: share for name, share in analysis.stuff_shares.items()
                   if name in TRANSPARENT_STUFF and share > self.config.trans_share}
-        for name in sorted(shares, key=shares.get, reverse=True):
+        for name in sorted(shares, key=shares.__getitem__, reverse=True):
             regions = [glass for glass in analysis.glass if glass.name == name]
             region = max(regions, key=lambda glass: glass.share) if regions else None
             bearing = region.bearing_deg if region else None
@@ -257,9 +257,9 @@ class Guide:
         yield _speech(direction, f"path {direction}", None, None, Priority.ANNOUNCEMENT, analysis.timestamp_ns)
 
     def _object_candidates(self, analysis: SceneAnalysis) -> Iterator[FeedbackEvent]:
-        seen = [seen for seen in analysis.objects if seen.central
-                and (seen.distance_m is None or seen.distance_m <= self.config.object_range_m)]
-        for seen in sorted(seen, key=self._object_order):
+        candidates = [seen for seen in analysis.objects if seen.central
+                      and (seen.distance_m is None or seen.distance_m <= self.config.object_range_m)]
+        for seen in sorted(candidates, key=self._object_order):
             text = _sentence(seen.name, clock_direction(seen.bearing_deg), _distance(seen.distance_m))
             yield _speech(seen.name, text, seen.bearing_deg, seen.distance_m, Priority.ANNOUNCEMENT,
                           analysis.timestamp_ns)

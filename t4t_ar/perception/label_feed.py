@@ -72,6 +72,7 @@ class LabelFeed:
         """Frame `index`'s labels (`world_from_camera` is its pose); in auto mode the frame is also handed to the
         network if it is free."""
         if self._worker is None:
+            assert self.every is not None  # no worker: the network runs on every `every`-th frame
             if self._latest is None or index % self.every == 0:
                 self._take(self._segment(frame, index, world_from_camera, solid=False))
         else:
@@ -111,6 +112,7 @@ class LabelFeed:
 
     def _for(self, frame: RGBDFrame, index: int, world_from_camera: np.ndarray) -> FrameLabels:
         latest = self._latest
+        assert latest is not None  # labels() has taken a result by now
         source = latest.frame
         if latest.index == index:
             return FrameLabels(latest.segmentation, index, source.timestamp_ns, reprojected=False)

@@ -65,7 +65,7 @@ class PoseTracker:
         # open3d reports success even when the last iterations found no matches and the motion ran away;
         # information[5, 5] is the number of matched pixels.
         matched = information[5, 5] >= MIN_MATCHED * width * height
-        ok = ok and matched and np.linalg.norm(previous_from_current[:3, 3]) <= MAX_STEP_M
+        ok = bool(ok and matched and np.linalg.norm(previous_from_current[:3, 3]) <= MAX_STEP_M)
         if ok:
             self._pose = self._pose @ previous_from_current
         return ok
@@ -75,6 +75,7 @@ class PoseTracker:
         rgb = cv2.resize(frame.rgb, size, interpolation=cv2.INTER_AREA)
         # Nearest, not averaged: a mean across an occlusion edge is a depth where nothing is.
         small = cv2.resize(depth.astype(np.float32), size, interpolation=cv2.INTER_NEAREST)
+        # open3d's stubs take a Buffer, and numpy's stubs make an ndarray one only from Python 3.12 on.
         return o3d.geometry.RGBDImage.create_from_color_and_depth(
-            o3d.geometry.Image(np.ascontiguousarray(rgb)), o3d.geometry.Image(small),
+            o3d.geometry.Image(np.ascontiguousarray(rgb)), o3d.geometry.Image(small),  # type: ignore[call-overload]
             depth_scale=1.0, depth_trunc=MAX_DEPTH_M, convert_rgb_to_intensity=True)

@@ -100,7 +100,7 @@ def _intrinsics_map(k_s: CameraIntrinsics, k_t: CameraIntrinsics) -> tuple[np.nd
 
 
 def _warped_samples(depth: np.ndarray, k_s: CameraIntrinsics, target_from_source: np.ndarray,
-                    k_t: CameraIntrinsics) -> tuple[np.ndarray, ...]:
+                    k_t: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Source x, y of every STRIDE-th pixel and where it lands in the target: x, y and depth (flat float32)."""
     offset = STRIDE // 2
     u = np.arange(offset, k_s.width, STRIDE, dtype=np.float32)
@@ -116,7 +116,7 @@ def _warped_samples(depth: np.ndarray, k_s: CameraIntrinsics, target_from_source
         x_t, y_t = h[0] / h[2], h[1] / h[2]
     source_x = np.broadcast_to(u[None, :], z.shape)
     source_y = np.broadcast_to(v[:, None], z.shape)
-    return tuple(a.ravel() for a in (source_x, source_y, x_t, y_t, h[2]))
+    return source_x.ravel(), source_y.ravel(), x_t.ravel(), y_t.ravel(), h[2].ravel()
 
 
 def _zbuffered_offsets(source_x: np.ndarray, source_y: np.ndarray, x_t: np.ndarray, y_t: np.ndarray,

@@ -6,6 +6,9 @@ measured. With the camera's pose, the fits are tracked in the world (`glass_trac
 tracked plane takes that plane, not this frame's fit. The region's depth is then filled with its plane, so a depth
 camera's view through glass becomes a solid surface in 3D; labelled pixels left off the plane (something in front of
 the glass, or a region without a plane) are marked `off_pane`, so that fusion does not put glass where there is none.
+
+Longer than 450 lines on purpose: the analysis of one frame and its private steps, which share its rays and
+masks; the parts that stand alone are glass_planes.py and glass_tracking.py.
 """
 
 from __future__ import annotations
@@ -17,7 +20,12 @@ import cv2
 import numpy as np
 
 from t4t_ar.classes import (
-    HEAD_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES, TRANSPARENT_STUFF, TRANSPARENT_THINGS,
+    HEAD_CLASSES,
+    OVERLAY_GROUPS,
+    STANFORD2D3D_CLASSES,
+    TRANS10K_CLASSES,
+    TRANSPARENT_STUFF,
+    TRANSPARENT_THINGS,
 )
 from t4t_ar.frames import CameraIntrinsics, RGBDFrame
 from t4t_ar.perception.glass_planes import TOLERANCE_M, Plane, fit_glass_plane, plane_evidence, shared_plane
@@ -231,7 +239,7 @@ def _glass(transparent: HeadSegmentation | None, depth: np.ndarray | None, rays:
         evidence = [plane_evidence(small, small_depth, small_rays, up) for _name, _mask, small, _box in regions]
         planes = [fit_glass_plane(found) if small.mean() >= MIN_PLANE_SHARE else None
                   for found, (_name, _mask, small, _box) in zip(evidence, regions)]
-        if tracker is not None and regions:
+        if tracker is not None and pose is not None and regions:  # (a tracker only with a pose)
             seen = [RegionGlass(name, _some_rays(small, small_rays), found, plane)
                     for (name, _mask, small, _box), found, plane in zip(regions, evidence, planes)]
             planes, tracks = (list(values) for values in zip(*tracker.update(seen, pose)))
@@ -278,7 +286,7 @@ def _surface(name: str, mask: np.ndarray, small: np.ndarray, plane: tuple[float,
     """A region's GlassSurface: share and bearing, and with a plane its distance, extent and distance ahead."""
     share = float(small.mean())
     columns = np.flatnonzero(small.any(axis=0)) * GRID
-    centre = min(int(round((columns[0] + columns[-1] + GRID) / 2)), len(rays.x) - 1)
+    centre = min(round((columns[0] + columns[-1] + GRID) / 2), len(rays.x) - 1)
     bearing = float(np.degrees(np.arctan(rays.x[centre])))
     if plane is None:
         return GlassSurface(name, mask, share, bearing)
@@ -379,16 +387,16 @@ def _walkable(heads, stuff: dict[str, np.ndarray], glass: list[_Found], solid: n
     if solid is not None:
         for found in glass:
             if found.surface.plane is not None:
-                _clear_beyond(walkable, found.surface, solid, rays)
+                _clear_beyond(walkable, found.surface.mask, found.surface.plane, solid, rays)
     return walkable
 
 
-def _clear_beyond(walkable: np.ndarray, surface: GlassSurface, depth: np.ndarray, rays: _Rays) -> None:
-    """Clears walkable pixels whose point lies behind the glass plane, in the glass's columns."""
-    columns = np.flatnonzero(surface.mask[::GRID].any(axis=0))
+def _clear_beyond(walkable: np.ndarray, mask: np.ndarray, plane: Plane, depth: np.ndarray, rays: _Rays) -> None:
+    """Clears walkable pixels whose point lies behind the glass plane, in the glass's columns (those of `mask`)."""
+    columns = np.flatnonzero(mask[::GRID].any(axis=0))
     band = (slice(None), slice(int(columns[0]), int(columns[-1]) + 1))
-    a, b, c, d = surface.plane
-    signed = rays.facing(surface.plane, band) * depth[band] + np.float32(d)
+    _, _, _, d = plane
+    signed = rays.facing(plane, band) * depth[band] + np.float32(d)
     walkable[band] &= ~((depth[band] > 0) & (signed < -TOLERANCE_M))
 
 
@@ -405,17 +413,20 @@ def _stuff_masks(transparent: HeadSegmentation | None) -> dict[str, np.ndarray]:
 
 
 def _third_shares(walkable: np.ndarray) -> tuple[float, float, float]:
-    return tuple(float(part.mean()) for part in np.array_split(walkable, 3, axis=1))
+    left, centre, right = (float(part.mean()) for part in np.array_split(walkable, 3, axis=1))
+    return left, centre, right
 
 
-def _nearest_per_third(solid: np.ndarray | None, walkable: np.ndarray) -> tuple[float | None, ...]:
+def _nearest_per_third(solid: np.ndarray | None,
+                       walkable: np.ndarray) -> tuple[float | None, float | None, float | None]:
     if solid is None:
         return (None, None, None)
     nearest = []
     for depth, floor in zip(np.array_split(solid, 3, axis=1), np.array_split(walkable, 3, axis=1)):
         values = depth[(depth > 0) & ~floor]
         nearest.append(low_percentile(values, 5) if values.size else None)
-    return tuple(nearest)
+    left, centre, right = nearest
+    return left, centre, right
 
 
 def _central_mean(solid: np.ndarray | None) -> float | None:

@@ -54,7 +54,7 @@ class Segmentation:
 
 def from_logits(head: str, logits: np.ndarray, shape: tuple[int, int]) -> HeadSegmentation:
     """One head's segmentation at `shape` (height, width) from its float32 logits (C, h, w) at the network's size."""
-    channels, height, width = logits.shape
+    _channels, height, width = logits.shape
     top, labels = _max_and_argmax(logits)
     exp = np.subtract(logits, top)
     cv2.exp(exp.reshape(-1, width), exp.reshape(-1, width))  # cv2's exp: about twice numpy's speed
@@ -65,7 +65,8 @@ def from_logits(head: str, logits: np.ndarray, shape: tuple[int, int]) -> HeadSe
     stuff = {name: cv2.resize(exp[classes.index(name)] * inverse, size, interpolation=cv2.INTER_LINEAR)
              for name in sorted(STUFF[head])}
     packed = labels | (_mixed_blocks(labels).view(np.uint8) << 7)
-    full = cv2.remap(packed, *_top_left_maps((height, width), shape), cv2.INTER_NEAREST)
+    map_x, map_y = _top_left_maps((height, width), shape)
+    full: np.ndarray = cv2.remap(packed, map_x, map_y, cv2.INTER_NEAREST)
     mixed = np.flatnonzero(full.reshape(-1) >= _MIXED)
     full &= _MIXED - 1
     if mixed.size:
@@ -101,7 +102,7 @@ def _interpolated(exp: np.ndarray, inverse: np.ndarray, pixels: np.ndarray, shap
     (top, bottom, down), (left, right, across) = _taps(height, shape[0]), _taps(width, shape[1])
     rows, cols = np.divmod(pixels, shape[1])
     flat, inverse, down, across = exp.reshape(channels, -1), inverse.reshape(-1), down[rows], across[cols]
-    result = 0
+    result = np.zeros((channels, len(pixels)), flat.dtype)
     for row, row_weight in ((top[rows] * width, 1 - down), (bottom[rows] * width, down)):
         for col, col_weight in ((left[cols], 1 - across), (right[cols], across)):
             tap = row + col

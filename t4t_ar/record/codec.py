@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import cv2
 import numpy as np
@@ -18,8 +19,20 @@ from t4t_ar.frames import CameraIntrinsics, FrameError, Pose, RGBDFrame
 from t4t_ar.image_header import MAX_IMAGE_PIXELS, ImageHeaderError, checked_size
 from t4t_ar.record.errors import RecordingError
 from t4t_ar.record.schema import (
-    CALIBRATION_TOPIC, CAMERA_FRAME_ID, DEPTH_ENCODING, DEPTH_TOPIC, DEPTH_UNITS_PER_METRE, DISTORTION_MODEL,
-    JPEG_QUALITY, LABEL_ENCODING, RGB_FORMAT, RGB_TOPIC, TF_TOPIC, WORLD_FRAME_ID, label_head, label_topic,
+    CALIBRATION_TOPIC,
+    CAMERA_FRAME_ID,
+    DEPTH_ENCODING,
+    DEPTH_TOPIC,
+    DEPTH_UNITS_PER_METRE,
+    DISTORTION_MODEL,
+    JPEG_QUALITY,
+    LABEL_ENCODING,
+    RGB_FORMAT,
+    RGB_TOPIC,
+    TF_TOPIC,
+    WORLD_FRAME_ID,
+    label_head,
+    label_topic,
 )
 
 _MAX_DEPTH_UNITS = np.iinfo(np.uint16).max
@@ -99,8 +112,9 @@ def encode_pose(pose: Pose, stamp: Timestamp) -> FrameTransform:
     return transform
 
 
-def decode_frame(messages: Mapping[str, Message], calibration: CameraCalibration, timestamp_ns: int) -> RGBDFrame:
-    """The frame made of one time's messages (topic -> message); `calibration` is the one in force then."""
+def decode_frame(messages: Mapping[str, Any], calibration: CameraCalibration, timestamp_ns: int) -> RGBDFrame:
+    """The frame made of one time's decoded messages (topic -> message of that topic's type); `calibration` is the one
+    in force then."""
     intrinsics = decode_calibration(calibration)
     rgb = decode_rgb(messages[RGB_TOPIC], (intrinsics.width, intrinsics.height))
     depth = decode_depth(messages[DEPTH_TOPIC])

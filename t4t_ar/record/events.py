@@ -7,6 +7,8 @@ log time: a Struct holds numbers as doubles, which cannot hold nanoseconds since
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.RawAudio_pb2 import RawAudio
@@ -22,7 +24,7 @@ from t4t_ar.record.schema import AUDIO_TOPIC, GUIDANCE_EVENTS_TOPIC, GUIDANCE_TO
 LOG_NAME_PREFIX = "t4t_ar.guidance."
 AUDIO_FORMAT = "pcm-s16"
 
-_LEVELS = {Priority.OBSTACLE: Log.Level.ERROR, Priority.GLASS_AHEAD: Log.Level.WARNING}
+_LEVELS: dict[int, Log.Level.ValueType] = {Priority.OBSTACLE: Log.Level.ERROR, Priority.GLASS_AHEAD: Log.Level.WARNING}
 _STRING_FIELDS = ("kind", "text", "subject")
 _NUMBER_FIELDS = ("bearing_deg", "distance_m", "priority")
 
@@ -38,7 +40,7 @@ def encode_event(event: FeedbackEvent) -> list[tuple[str, Message]]:
 
 def decode_event(struct_message: Struct, log_time_ns: int) -> FeedbackEvent:
     """The event of a /guidance/events Struct; its time is the message's log time."""
-    values = dict(struct_message.items())
+    values: dict[str, Any] = dict(struct_message.items())  # JSON values, of any type
     missing = [name for name in (*_STRING_FIELDS, *_NUMBER_FIELDS) if name not in values]
     if missing:
         raise RecordingError(f"{GUIDANCE_EVENTS_TOPIC} at {log_time_ns} ns lacks {', '.join(missing)}")
@@ -52,7 +54,7 @@ def decode_event(struct_message: Struct, log_time_ns: int) -> FeedbackEvent:
         raise RecordingError(f"{GUIDANCE_EVENTS_TOPIC} at {log_time_ns} ns is malformed: {error}") from error
 
 
-def _optional_float(value: object) -> float | None:
+def _optional_float(value: Any) -> float | None:
     return None if value is None else float(value)
 
 

@@ -11,6 +11,7 @@ from t4t_ar.record.codec import decode_calibration
 from t4t_ar.record.errors import RecordingError
 from t4t_ar.record.index import RecordingIndex
 from t4t_ar.record.schema import is_audio, is_guidance, label_head
+from t4t_ar.text import plural
 
 _RANGES_SHOWN = 5
 
@@ -101,7 +102,7 @@ def frame_ranges(damaged: list[DamagedFrame] | tuple[DamagedFrame, ...]) -> str:
 def damage_line(damaged: list[DamagedFrame] | tuple[DamagedFrame, ...], total: int) -> str:
     """'1 of 60 frames damaged and skipped: frame 31 (at 1.03 s); the first: <why>'."""
     first = min(damaged, key=lambda f: f.index)
-    return (f"{len(damaged)} of {total} frames damaged and skipped: {frame_ranges(damaged)}; "
+    return (f"{len(damaged)} of {plural(total, 'frame')} damaged and skipped: {frame_ranges(damaged)}; "
             f"the first: {first.reason}")
 
 

@@ -6,6 +6,8 @@ Rerun's Foxglove importer turns the same fields into Points3D colours; `label` i
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud as PointCloudMessage
@@ -70,15 +72,15 @@ def decode_points(message: PointCloudMessage) -> PointCloud:
     return PointCloud(_placed(points, message), colours, labels)
 
 
-def _dtype(layout: list[tuple[str, int, int | None]], stride: int | None = None) -> np.dtype:
+def _dtype(layout: Sequence[tuple[str, int, int | None]], stride: int | None = None) -> np.dtype:
     """A numpy structured type of (name, Foxglove type, offset) fields; offset None packs them one after another."""
     unknown = [name for name, kind, _ in layout if kind not in NUMPY_TYPES]
     if unknown:
         raise RecordingError(f"point cloud fields {', '.join(unknown)} have no known numeric type")
     formats = [NUMPY_TYPES[kind] for _, kind, _ in layout]
-    offsets = [offset for _, _, offset in layout]
+    offsets = [offset for _, _, offset in layout if offset is not None]
     names = [name for name, _, _ in layout]
-    if None in offsets:
+    if len(offsets) < len(layout) or stride is None:
         return np.dtype({"names": names, "formats": formats})
     try:
         return np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": stride})

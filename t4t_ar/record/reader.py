@@ -51,7 +51,7 @@ class RecordingReader:
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         try:
-            self._file: BinaryIO = open(self.path, "rb")
+            self._file: BinaryIO = open(self.path, "rb")  # noqa: SIM115 - open for the reader's life; close() closes it
         except OSError as error:
             raise RecordingError(f"{self.path}: cannot be read ({error.strerror or error})") from None
         try:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import struct
 import zlib
 from io import BytesIO
-from typing import BinaryIO
+from typing import BinaryIO, Protocol
 
 import lz4.frame
 import zstandard
@@ -103,7 +103,8 @@ def parse_counted(opcode: int, body: bytes, offset: int) -> tuple[McapRecord, in
             return Message.read(data, len(body)), len(body)
         return _RECORD_TYPES[opcode].read(data), data.count
     except Exception as error:  # a damaged body fails in struct, utf-8 or EOF checks alike; all mean damage
-        raise DamagedRecord(f"an unreadable {opcode_name(opcode)} at offset {offset} ({error or type(error).__name__})")
+        raise DamagedRecord(
+            f"an unreadable {opcode_name(opcode)} at offset {offset} ({error or type(error).__name__})") from error
 
 
 def chunk_extent(data: bytes, at: int) -> tuple[int, int] | None:
@@ -170,7 +171,7 @@ def _chunk_contents(data: bytes) -> list[McapRecord]:
         end = at + PREFIX_SIZE + length
         if end > len(data):
             raise DamagedRecord(f"a {opcode_name(opcode)} at byte {at} runs past its end")
-        if opcode in _CHUNK_RECORD_TYPES:
+        if opcode == Opcode.MESSAGE or opcode in _CHUNK_RECORD_TYPES:
             buffer.seek(at + PREFIX_SIZE)
             found.append(Message.read(stream, length) if opcode == Opcode.MESSAGE
                          else _CHUNK_RECORD_TYPES[opcode].read(stream))
@@ -184,7 +185,7 @@ def read_block_records(stream: BinaryIO, offset: int, is_chunk: bool, size: int)
     """The records of the chunk, or the single message, at `offset`."""
     opcode, body = read_body(stream, offset, size, Opcode.CHUNK if is_chunk else Opcode.MESSAGE)
     record = parse(opcode, body, offset)
-    return chunk_records(record, offset) if is_chunk else [record]
+    return chunk_records(record, offset) if isinstance(record, Chunk) else [record]  # a chunk's opcode made it one
 
 
 def read_message_indexes(stream: BinaryIO, offset: int, length: int, end: int) -> list[MessageIndex]:
@@ -197,18 +198,28 @@ def read_message_indexes(stream: BinaryIO, offset: int, length: int, end: int) -
     data = stream.read(length)
     if len(data) < length:
         raise DamagedRecord(f"partial message indexes at offset {offset}")
-    indexes, at = [], 0
+    indexes: list[MessageIndex] = []
+    at = 0
     while at + PREFIX_SIZE <= length:
         opcode, body_length = struct.unpack_from("<BQ", data, at)
         body = data[at + PREFIX_SIZE: at + PREFIX_SIZE + body_length]
         if opcode != Opcode.MESSAGE_INDEX or len(body) < body_length:
             raise DamagedRecord(f"a damaged message index at offset {offset + at}")
-        indexes.append(parse(opcode, body, offset + at))
+        index = parse(opcode, body, offset + at)
+        assert isinstance(index, MessageIndex)  # parse gives the record of its opcode
+        indexes.append(index)
         at += PREFIX_SIZE + body_length
     return indexes
 
 
-_RECORD_TYPES = {
+class _RecordType(Protocol):
+    """An mcap record class: it reads its record's fields from a stream."""
+
+    @staticmethod
+    def read(stream: ReadDataStream) -> McapRecord: ...
+
+
+_RECORD_TYPES: dict[int, _RecordType] = {
     Opcode.HEADER: records.Header, Opcode.FOOTER: records.Footer, Opcode.SCHEMA: records.Schema,
     Opcode.CHANNEL: records.Channel, Opcode.CHUNK: records.Chunk, Opcode.MESSAGE_INDEX: records.MessageIndex,
     Opcode.CHUNK_INDEX: records.ChunkIndex, Opcode.ATTACHMENT: records.Attachment,
@@ -216,4 +227,5 @@ _RECORD_TYPES = {
     Opcode.METADATA: records.Metadata, Opcode.METADATA_INDEX: records.MetadataIndex,
     Opcode.SUMMARY_OFFSET: records.SummaryOffset, Opcode.DATA_END: records.DataEnd,
 }
-_CHUNK_RECORD_TYPES = {Opcode.SCHEMA: records.Schema, Opcode.CHANNEL: records.Channel, Opcode.MESSAGE: Message}
+# With messages (their read takes a length too), what a chunk may hold.
+_CHUNK_RECORD_TYPES: dict[int, _RecordType] = {Opcode.SCHEMA: records.Schema, Opcode.CHANNEL: records.Channel}

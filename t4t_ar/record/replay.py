@@ -8,6 +8,7 @@ from pathlib import Path
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.record import RecordingError, RecordingReader
 from t4t_ar.sources.base import FrameSource, SourceError
+from t4t_ar.text import plural
 
 
 class RecordingSource(FrameSource):
@@ -34,7 +35,7 @@ class RecordingSource(FrameSource):
     @property
     def description(self) -> str:
         recovered = ", recovered from a damaged file" if self._reader.recovered else ""
-        return f"{self.path} ({len(self._reader)} frames{recovered})"
+        return f"{self.path} ({plural(len(self._reader), 'frame')}{recovered})"
 
     @property
     def length(self) -> int:

@@ -19,8 +19,20 @@ from mcap.records import Channel, Chunk, McapRecord, Message, Metadata, Schema
 
 from t4t_ar.record.index import Block, RecordingIndex
 from t4t_ar.record.records import (
-    CHUNK_HEAD, FIRST_USER_OPCODE, MAGIC, MAX_CHUNK_BYTES, PREFIX_SIZE, DamagedRecord, check_length, chunk_extent,
-    chunk_records, describe_bytes, opcode_name, parse, parse_counted, read_prefix,
+    CHUNK_HEAD,
+    FIRST_USER_OPCODE,
+    MAGIC,
+    MAX_CHUNK_BYTES,
+    PREFIX_SIZE,
+    DamagedRecord,
+    check_length,
+    chunk_extent,
+    chunk_records,
+    describe_bytes,
+    opcode_name,
+    parse,
+    parse_counted,
+    read_prefix,
 )
 from t4t_ar.record.schema import METADATA_NAME
 
@@ -77,13 +89,19 @@ def scan(stream: BinaryIO, size: int, why: str) -> RecordingIndex:
         try:
             opcode, end, checked = _read_record(found, stream, offset, size)
         except DamagedRecord as error:
-            offset = anchor = _skip_damage(found, stream, anchor, offset, size, str(error))
+            resume = _skip_damage(found, stream, anchor, offset, size, str(error))
+            if resume is None:
+                break
+            offset = anchor = resume
             continue
         if opcode in (Opcode.DATA_END, Opcode.FOOTER):
             ended = True
             if opcode == Opcode.DATA_END:
                 _salvage_summary(found, stream, end, size)
-            offset = anchor = _resync(stream, end, size)  # a copy of the file's end may lie inside its data
+            resume = _resync(stream, end, size)  # a copy of the file's end may lie inside its data
+            if resume is None:
+                break
+            offset = anchor = resume
             continue
         anchor = end if checked else anchor
         offset = end
@@ -172,6 +190,7 @@ def _chunk_at(stream: BinaryIO, offset: int, size: int, trusted: bool) -> _Found
         chunk = parse(Opcode.CHUNK, stream.read(body_length), offset)
     except DamagedRecord:
         return None
+    assert isinstance(chunk, Chunk)  # parse gives the record of its opcode
     try:
         return _Found(chunk, body_length, chunk_records(chunk, offset), None)
     except DamagedRecord as error:
@@ -238,8 +257,10 @@ def _salvage_summary(found: _Scan, stream: BinaryIO, offset: int, size: int) -> 
             if opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
                 check_length(opcode, length, offset)
                 record = parse(opcode, stream.read(length), offset)
-                known = found.schemas if isinstance(record, Schema) else found.channels
-                known.setdefault(record.id, record)
+                if isinstance(record, Schema):
+                    found.schemas.setdefault(record.id, record)
+                elif isinstance(record, Channel):
+                    found.channels.setdefault(record.id, record)
         except DamagedRecord:
             return
         offset += PREFIX_SIZE + length

@@ -16,8 +16,17 @@ from mcap.records import Channel, ChunkIndex, Footer, Message, MessageIndex, Met
 
 from t4t_ar.record.index import Block, RecordingIndex
 from t4t_ar.record.records import (
-    CAP_TEXT, MAGIC, MAX_CHUNK_BYTES, PREFIX_SIZE, DamagedRecord, describe_bytes, parse, read_block_records, read_body,
-    read_message_indexes, read_prefix,
+    CAP_TEXT,
+    MAGIC,
+    MAX_CHUNK_BYTES,
+    PREFIX_SIZE,
+    DamagedRecord,
+    describe_bytes,
+    parse,
+    read_block_records,
+    read_body,
+    read_message_indexes,
+    read_prefix,
 )
 from t4t_ar.record.schema import METADATA_NAME
 
@@ -74,7 +83,7 @@ def _read_summary(stream: BinaryIO, start: int, end: int) -> _Summary:
                 summary.chunk_indexes.append(record)
             elif isinstance(record, MetadataIndex):
                 summary.metadata_indexes.append(record)
-            else:
+            elif isinstance(record, Statistics):
                 summary.statistics = record
         offset += PREFIX_SIZE + length
     return summary

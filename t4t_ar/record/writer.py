@@ -8,7 +8,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from types import TracebackType
 
@@ -52,7 +52,7 @@ class RecordingWriter:
         self._last_flush = time.monotonic()
         self._finished = False
         self._complete_bytes = 0
-        self._file = open(self.path, "wb")
+        self._file = open(self.path, "wb")  # noqa: SIM115 - open for the writer's life; close() closes it
         try:
             with self._writing():
                 self._mcap = McapWriter(self._file, chunk_size=CHUNK_SIZE, compression=compression)
@@ -120,8 +120,9 @@ class RecordingWriter:
             raise RecordingError(f"{self.path}: log time must be >= 0 ns, got {log_time_ns} on {topic}")
         channel_id = self._channel(topic, message)
         with self._writing():  # a chunk that outgrows CHUNK_SIZE is written here
+            # deterministic: a Struct's fields in a fixed order, so that the same run writes the same bytes
             self._mcap.add_message(channel_id=channel_id, log_time=int(log_time_ns), publish_time=int(log_time_ns),
-                                   data=message.SerializeToString())
+                                   data=message.SerializeToString(deterministic=True))
 
     def _channel(self, topic: str, message: Message) -> int:
         type_name = message.DESCRIPTOR.full_name
@@ -178,5 +179,5 @@ def _interrupts_held() -> Iterator[None]:
 
 
 def _metadata(extra: dict[str, str] | None) -> dict[str, str]:
-    base = {"software": f"t4t-ar {__version__}", "created": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    base = {"software": f"t4t-ar {__version__}", "created": datetime.now(UTC).isoformat(timespec="seconds")}
     return base | {str(key): str(value) for key, value in (extra or {}).items()}

@@ -15,6 +15,7 @@ from typing import Literal
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # colour-science warns once about optional plotting and SciPy features
@@ -30,7 +31,7 @@ OPTICAL_DISPLAY_GAIN = 2.0
 _MACHADO_NAMES = {"protan": "Protanomaly", "deutan": "Deuteranomaly", "tritan": "Tritanomaly"}
 
 
-def srgb_to_linear(rgb: np.ndarray) -> np.ndarray:
+def srgb_to_linear(rgb: ArrayLike) -> np.ndarray:
     """Linear-light values 0-1 of sRGB values 0-255 (the sRGB transfer function)."""
     c = np.asarray(rgb, dtype=np.float64) / 255.0
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
@@ -48,7 +49,7 @@ def luminance_of_linear(linear: np.ndarray) -> np.ndarray:
     return 0.2126 * linear[..., 0] + 0.7152 * linear[..., 1] + 0.0722 * linear[..., 2]
 
 
-def relative_luminance(rgb: np.ndarray) -> np.ndarray:
+def relative_luminance(rgb: ArrayLike) -> np.ndarray:
     """WCAG 2.x relative luminance (0-1) of sRGB colours 0-255.
 
     WCAG 2.x prints 0.03928 as the transfer function's threshold; the sRGB standard's 0.04045 is used here, which
@@ -63,7 +64,7 @@ def contrast_of_luminances(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return (np.maximum(first, second) + 0.05) / (np.minimum(first, second) + 0.05)
 
 
-def contrast_ratio(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+def contrast_ratio(first: ArrayLike, second: ArrayLike) -> np.ndarray:
     """WCAG 2.x contrast ratio of two sRGB colours 0-255 (e.g. 21 for black on white)."""
     return contrast_of_luminances(relative_luminance(first), relative_luminance(second))
 
@@ -79,13 +80,13 @@ def machado_matrix(deficiency: str, severity: float = 1.0) -> np.ndarray:
         return np.asarray(colour.blindness.matrix_cvd_Machado2009(_MACHADO_NAMES[deficiency], severity))
 
 
-def simulate_cvd(rgb: np.ndarray, deficiency: str, severity: float = 1.0) -> np.ndarray:
+def simulate_cvd(rgb: ArrayLike, deficiency: str, severity: float = 1.0) -> np.ndarray:
     """sRGB colours 0-255 (float) as seen with a colour-vision deficiency (Machado et al. 2009, in linear light)."""
     matrix = machado_matrix(deficiency, severity)
     return linear_to_srgb(srgb_to_linear(rgb) @ matrix.T)
 
 
-def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
+def srgb_to_lab(rgb: ArrayLike) -> np.ndarray:
     """CIE L*a*b* (D65) of sRGB colours 0-255."""
     xyz = colour.RGB_to_XYZ(srgb_to_linear(rgb), colour.RGB_COLOURSPACES["sRGB"], apply_cctf_decoding=False)
     return colour.XYZ_to_Lab(xyz, colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
@@ -96,14 +97,14 @@ def delta_e_2000_lab(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return np.asarray(colour.delta_E(np.asarray(first, float), np.asarray(second, float), method="CIE 2000"))
 
 
-def delta_e_2000(first: np.ndarray, second: np.ndarray, deficiency: str | None = None) -> np.ndarray:
+def delta_e_2000(first: ArrayLike, second: ArrayLike, deficiency: str | None = None) -> np.ndarray:
     """CIEDE2000 difference of two sRGB colours, as seen with `deficiency` at severity 1 (None: normal vision)."""
     if deficiency is not None:
         first, second = simulate_cvd(first, deficiency), simulate_cvd(second, deficiency)
     return delta_e_2000_lab(srgb_to_lab(first), srgb_to_lab(second))
 
 
-def video_blend(background: np.ndarray, overlay: np.ndarray, opacity: float | np.ndarray) -> np.ndarray:
+def video_blend(background: ArrayLike, overlay: ArrayLike, opacity: float | np.ndarray) -> np.ndarray:
     """What video see-through shows: the overlay alpha-blended onto the background in sRGB values."""
     opacity = np.asarray(opacity, dtype=np.float64)[..., None] if np.ndim(opacity) else float(opacity)
     return np.asarray(background, float) * (1.0 - opacity) + np.asarray(overlay, float) * opacity

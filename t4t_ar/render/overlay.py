@@ -19,7 +19,12 @@ import cv2
 import numpy as np
 
 from t4t_ar.classes import (
-    OVERLAY_CLASSES, OVERLAY_GROUPS, STANFORD2D3D_CLASSES, TRANS10K_CLASSES, TRANSPARENT_STUFF, TRANSPARENT_THINGS,
+    OVERLAY_CLASSES,
+    OVERLAY_GROUPS,
+    STANFORD2D3D_CLASSES,
+    TRANS10K_CLASSES,
+    TRANSPARENT_STUFF,
+    TRANSPARENT_THINGS,
 )
 from t4t_ar.render.contrast import optical_view
 from t4t_ar.render.label_layout import Box, LabelRequest, place_labels
@@ -110,15 +115,16 @@ class OverlayRenderer:
             # Transparent ids all come after the general groups', so the larger id is the one to draw.
             glass = cv2.LUT(transparent, self.tables.transparent_ids)
             ids = glass if ids is None else np.maximum(glass, ids)
+        assert ids is not None  # one head at least, as checked above
         return ids
 
     def render(self, rgb: np.ndarray, labels: Mapping[str, np.ndarray], depth: np.ndarray | None = None,
                depth_is_solid: bool = False, *, keep_clear: Sequence[Box] = ()) -> np.ndarray:
         """The displayed image (video: the composite; optical: the display's light on black), uint8 HxWx3.
 
-        `depth_is_solid`: the depth has glass filled by its planes (scene analysis), so a region's distance is read inside
-        it; otherwise along its edge, since a depth camera sees through glass. `keep_clear`: boxes (x0, y0, x1, y1,
-        exclusive ends) no label may cover, such as a caption band."""
+        `depth_is_solid`: the depth has glass filled by its planes (scene analysis), so a region's distance is read
+        inside it; otherwise along its edge, since a depth camera sees through glass. `keep_clear`: boxes (x0, y0, x1,
+        y1, exclusive ends) no label may cover, such as a caption band."""
         t = self.tables
         region = self.regions(labels)
         inside = region > 0

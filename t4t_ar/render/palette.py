@@ -19,6 +19,7 @@ import reprlib
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import tomli_w
 
@@ -103,7 +104,7 @@ class Palette:
         """The classes drawn, in drawing order."""
         return tuple(name for name in OVERLAY_CLASSES if self.classes[name].show)
 
-    def with_class(self, name: str, **changes: object) -> Palette:
+    def with_class(self, name: str, **changes: Any) -> Palette:
         """A copy with one class's style changed (for tuning)."""
         return replace(self, classes={**self.classes, name: replace(self.classes[name], **changes)})
 
@@ -117,7 +118,7 @@ def user_palette_dir(create: bool = False) -> Path:
     """The viewer's default palette folder: $XDG_DATA_HOME/t4t-ar/palettes, else ~/.local/share/t4t-ar/palettes."""
     # Not PALETTE_DIR: installed, that lies in site-packages; in a checkout, saved files would mix with the bundled
     # source and ship in the next wheel.
-    base = os.environ.get("XDG_DATA_HOME", "")
+    base: str | Path = os.environ.get("XDG_DATA_HOME", "")
     if not os.path.isabs(base):  # the XDG spec: a relative value is to be ignored
         base = Path.home() / ".local" / "share"
     folder = Path(base) / "t4t-ar" / "palettes"
@@ -182,8 +183,8 @@ def palette_from_dict(document: dict, path: Path | None = None) -> Palette:
               for name in OVERLAY_CLASSES if name in classes}
     missing = [name for name in OVERLAY_CLASSES if name not in classes]
     if missing:
-        raise PaletteError(f"{where}: classes: missing {', '.join(missing)} (every class of {', '.join(OVERLAY_CLASSES)} "
-                           "needs a table)")
+        raise PaletteError(f"{where}: classes: missing {', '.join(missing)} "
+                           f"(every class of {', '.join(OVERLAY_CLASSES)} needs a table)")
     return Palette(
         name=_text(where, "name", document.get("name", path.stem if path else "")),
         description=_text(where, "description", document.get("description", ""), MAX_DESCRIPTION_CHARS),
@@ -265,8 +266,10 @@ def _key(name: str) -> str:
 
 def _colour(where: str, name: str, value: object) -> Colour:
     if isinstance(value, str) and re.fullmatch(r"#[0-9A-Fa-f]{6}", value):
-        return tuple(int(value[i:i + 2], 16) for i in (1, 3, 5))
-    if isinstance(value, list) and len(value) == 3 and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        red, green, blue = (int(value[i:i + 2], 16) for i in (1, 3, 5))
+        return red, green, blue
+    if (isinstance(value, list) and len(value) == 3
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
         if all(0 <= v <= 255 for v in value):
             return tuple(value)
         raise PaletteError(f"{where}: {name}: {value} is out of range; each of r, g, b is 0-255")

@@ -13,10 +13,17 @@ from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from t4t_ar.render.contrast import (
-    DEFICIENCIES, DISPLAY_MODELS, OPTICAL_DISPLAY_GAIN, OPTICAL_TRANSMISSION, contrast_of_luminances, delta_e_2000,
-    relative_luminance, video_blend,
+    DEFICIENCIES,
+    DISPLAY_MODELS,
+    OPTICAL_DISPLAY_GAIN,
+    OPTICAL_TRANSMISSION,
+    contrast_of_luminances,
+    delta_e_2000,
+    relative_luminance,
+    video_blend,
 )
 from t4t_ar.render.palette import ClassStyle, Palette
 
@@ -91,7 +98,8 @@ class PaletteReport:
     @property
     def passed(self) -> bool:
         """Contrast met on every judged display and the glass classes told apart under every deficiency."""
-        return not self.problems and all(self.displays[d].passed for d in self.judged) and self.min_delta_e >= MIN_DELTA_E
+        return (not self.problems and all(self.displays[d].passed for d in self.judged)
+                and self.min_delta_e >= MIN_DELTA_E)
 
     def as_dict(self) -> dict:
         """Plain values, for JSON: at least pass, min_contrast, min_delta_e."""
@@ -107,9 +115,9 @@ class PaletteReport:
 
 def class_contrast(style: ClassStyle, background: tuple[int, int, int], display: str, dimming: float = 0.0) -> float:
     """The contrast one class reaches on one background (the most visible of its tones)."""
-    background = np.asarray(background, float)
+    under = np.asarray(background, float)
     if display == "optical":
-        seen = OPTICAL_TRANSMISSION * relative_luminance(background)
+        seen = OPTICAL_TRANSMISSION * relative_luminance(under)
         lights = []
         if style.fills:
             lights.append(style.opacity)
@@ -117,16 +125,16 @@ def class_contrast(style: ClassStyle, background: tuple[int, int, int], display:
             lights.append(1.0)
         added = [OPTICAL_DISPLAY_GAIN * share * relative_luminance(style.colour) for share in lights]
         return float(max((contrast_of_luminances(seen + light, seen) for light in added), default=1.0))
-    seen = relative_luminance(background * (1.0 - dimming))
-    tones = []
+    seen = relative_luminance(under * (1.0 - dimming))
+    tones: list[ArrayLike] = []
     if style.fills:
-        tones.append(video_blend(background, style.colour, style.opacity))
+        tones.append(video_blend(under, style.colour, style.opacity))
     if style.outlines or style.hatches:
         tones.append(style.colour)
     if style.outlines and style.casing is not None:
         tones.append(style.casing)
     if dimming > 0:
-        tones.append(background)
+        tones.append(under)
     return float(max((contrast_of_luminances(relative_luminance(tone), seen) for tone in tones), default=1.0))
 
 
@@ -135,8 +143,9 @@ def display_report(palette: Palette, display: str) -> DisplayReport:
     classes = {}
     for name in palette.highlighted:
         style = palette.classes[name]
-        values = {where: class_contrast(style, colour, display, palette.dimming) for where, colour in BACKGROUNDS.items()}
-        worst = min(values, key=values.get)
+        values = {where: class_contrast(style, colour, display, palette.dimming)
+                  for where, colour in BACKGROUNDS.items()}
+        worst = min(values, key=values.__getitem__)
         classes[name] = (values[worst], worst)
     return DisplayReport(display, classes, MIN_CONTRAST[display])
 
@@ -186,7 +195,8 @@ def frame_readouts(palette: Palette, regions: np.ndarray, rgb: np.ndarray, displ
     for region_id in np.flatnonzero(counts[1:]) + 1:
         name = names[region_id]
         under = rgb[regions == region_id]
-        background = tuple(int(v) for v in np.median(under, axis=0))
+        red, green, blue = (int(v) for v in np.median(under, axis=0))
+        background = (red, green, blue)
         contrast = class_contrast(palette.classes[name], background, display, palette.dimming)
         readouts.append(FrameReadout(name, float(counts[region_id] / regions.size), background, contrast,
                                      MIN_CONTRAST[display]))

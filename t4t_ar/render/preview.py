@@ -57,7 +57,7 @@ def weakest_glass_edge(shown: np.ndarray, surround: np.ndarray, region: np.ndarr
     results = {name: value for name, value in results.items() if np.isfinite(value)}
     if not results:
         return "no glass in view"
-    name = min(results, key=results.get)
+    name = min(results, key=results.__getitem__)
     return f"weakest glass edge: {name} {results[name]:.1f}:1"
 
 

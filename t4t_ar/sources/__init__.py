@@ -45,4 +45,4 @@ class LimitedSource(FrameSource):
         self.source.close()
 
 
-__all__ = ["FrameSource", "SourceError", "SOURCE_HELP", "SYNTHETIC_PREFIX", "LimitedSource"]
+__all__ = ["SOURCE_HELP", "SYNTHETIC_PREFIX", "FrameSource", "LimitedSource", "SourceError"]

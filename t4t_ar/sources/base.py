@@ -1,16 +1,32 @@
-"""FrameSource: what every source of RGB-D frames is, and the error a bad source gives."""
+"""FrameSource: what every source of RGB-D frames is, the error a bad source gives, and the start time of a source
+without its own clock."""
 
 from __future__ import annotations
 
+import numbers
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 
 from t4t_ar.errors import UserError
 from t4t_ar.frames import RGBDFrame
 
+MAX_TIMESTAMP_S = 9_000_000_000
+"""The latest frame time, in seconds since 1970 (the year 2255): up to it, its nanoseconds fit in 64 bits."""
+
 
 class SourceError(UserError, ValueError):
     """A source cannot be opened or read; the message names the file and the problem."""
+
+
+def start_time_ns(start_ns: int | None) -> int:
+    """The Unix time in ns at which a source without its own clock starts: `start_ns`, or now when it is None."""
+    if start_ns is None:
+        return time.time_ns()
+    if isinstance(start_ns, bool) or not isinstance(start_ns, numbers.Integral) \
+            or not 0 <= start_ns <= MAX_TIMESTAMP_S * 10**9:
+        raise SourceError(f"a start time must be whole nanoseconds from 0 to {MAX_TIMESTAMP_S} s, got {start_ns!r}")
+    return int(start_ns)
 
 
 class FrameSource(ABC):
@@ -35,7 +51,11 @@ class FrameSource(ABC):
     def __iter__(self) -> Iterator[RGBDFrame]:
         """The frames, first to last."""
 
-    def close(self) -> None:
+    def read(self, index: int) -> RGBDFrame:
+        """Frame `index`, for the sources that know their `frame_times`; a live source cannot."""
+        raise NotImplementedError(f"{self.description} cannot read a frame by its index")
+
+    def close(self) -> None:  # noqa: B027 - a no-op for the sources that hold no files or devices
         """Releases files or devices; iterating again after it is not supported."""
 
     def __enter__(self) -> FrameSource:

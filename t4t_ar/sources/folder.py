@@ -7,7 +7,8 @@ poses ("timestamp tx ty tz qx qy qz qw"). The intrinsics come from intrinsics.js
 from the Freiburg camera named in the folder's name.
 
 Plain: color/*.png|jpg and depth/*.png (16-bit) paired by file stem, intrinsics.json with fx, fy, cx, cy,
-width, height and optionally depth_scale (units a metre, default 1000) and fps (default 30); optional
+width, height and optionally depth_scale (units a metre, default 1000) and fps (default 30), frames timed from the
+start time (default: when the folder is opened), since plain files carry no times of their own; optional
 labels/transparent/*.png and labels/general/*.png (8-bit class indices) by the same stems. A plain folder
 without depth/ is RGB-only: its frames have no depth measurement (all 0) and `has_depth` is False.
 
@@ -30,7 +31,7 @@ import cv2
 import numpy as np
 
 from t4t_ar.frames import CameraIntrinsics, FrameError, Pose, RGBDFrame
-from t4t_ar.sources.base import FrameSource, SourceError
+from t4t_ar.sources.base import MAX_TIMESTAMP_S, FrameSource, SourceError, start_time_ns
 from t4t_ar.sources.image_files import decode_image, image_file, read_colour, read_labels
 
 COLOUR_SUFFIXES = (".png", ".jpg", ".jpeg")
@@ -39,8 +40,6 @@ PLAIN_DEPTH_SCALE = 1000.0
 TUM_MAX_DIFFERENCE_NS = 20_000_000
 MIN_FPS, MAX_FPS = 0.01, 1000.0
 MIN_DEPTH_SCALE, MAX_DEPTH_SCALE = 0.001, 1_000_000.0
-MAX_TIMESTAMP_S = 9_000_000_000
-"""TUM timestamps are seconds since 1970; up to 9e9 s (the year 2255) their nanoseconds fit in 64 bits."""
 # The calibrated colour cameras of the TUM benchmark (its "Intrinsic Camera Calibration" page).
 TUM_CAMERAS = {
     "freiburg1": (517.3, 516.5, 318.6, 255.3),
@@ -60,16 +59,22 @@ class _Entry:
     pose: Pose | None = None
 
 
-class FolderSource(FrameSource):
-    """Frames from a folder in the TUM RGB-D or the plain layout."""
+def is_tum_folder(folder: Path) -> bool:
+    """True for a folder in the TUM RGB-D layout, whose frames keep TUM's own times (seconds since 1970)."""
+    return (folder / "rgb.txt").is_file()
 
-    def __init__(self, folder: str | Path, depth_scale: float | None = None) -> None:
+
+class FolderSource(FrameSource):
+    """Frames from a folder in the TUM RGB-D or the plain layout; a plain folder's first frame comes at `start_ns`
+    (Unix ns, default now)."""
+
+    def __init__(self, folder: str | Path, depth_scale: float | None = None, start_ns: int | None = None) -> None:
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise SourceError(f"{self.folder}: not a folder")
         if depth_scale is not None and not (depth_scale > 0 and math.isfinite(depth_scale)):
             raise SourceError(f"depth scale must be positive and finite, got {depth_scale}")
-        if (self.folder / "rgb.txt").is_file():
+        if is_tum_folder(self.folder):
             self.layout = "TUM RGB-D"
             self.depth_scale = depth_scale or TUM_DEPTH_SCALE
             self.intrinsics, self._entries = _tum_entries(self.folder)
@@ -80,7 +85,8 @@ class FolderSource(FrameSource):
             self.depth_scale = depth_scale or _setting(settings, "depth_scale", PLAIN_DEPTH_SCALE,
                                                        (MIN_DEPTH_SCALE, MAX_DEPTH_SCALE), path)
             self.intrinsics = CameraIntrinsics.from_dict(settings)
-            self._entries = _plain_entries(self.folder, _setting(settings, "fps", 30.0, (MIN_FPS, MAX_FPS), path))
+            fps = _setting(settings, "fps", 30.0, (MIN_FPS, MAX_FPS), path)
+            self._entries = _plain_entries(self.folder, fps, start_time_ns(start_ns))
         self.has_depth = self._entries[0].depth is not None
         self._first = self.read(0)  # a bad folder fails when opened, not halfway through a run
 
@@ -109,7 +115,8 @@ class FolderSource(FrameSource):
                  else _read_depth(entry.depth, rgb.shape[:2], entry.colour, self.depth_scale))
         labels = {head: read_labels(path, rgb.shape[:2], entry.colour) for head, path in entry.labels.items()}
         try:
-            return RGBDFrame(rgb, depth, self._intrinsics_for(entry.colour, rgb), entry.timestamp_ns, entry.pose, labels)
+            return RGBDFrame(rgb, depth, self._intrinsics_for(entry.colour, rgb), entry.timestamp_ns, entry.pose,
+                             labels)
         except FrameError as error:
             raise SourceError(f"{entry.colour}: {error}") from None
 
@@ -125,7 +132,8 @@ class FolderSource(FrameSource):
 
 def _read_intrinsics_file(path: Path) -> dict:
     if not path.is_file():
-        raise SourceError(f"{path}: missing; a plain RGB-D folder needs intrinsics.json (fx, fy, cx, cy, width, height)")
+        raise SourceError(f"{path}: missing; a plain RGB-D folder needs intrinsics.json "
+                          "(fx, fy, cx, cy, width, height)")
     try:
         values = json.loads(path.read_text())
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
@@ -151,7 +159,7 @@ def _setting(settings: dict, name: str, default: float, limits: tuple[float, flo
     return number
 
 
-def _plain_entries(folder: Path, fps: float) -> list[_Entry]:
+def _plain_entries(folder: Path, fps: float, start_ns: int) -> list[_Entry]:
     colour_dir, depth_dir = folder / "color", folder / "depth"
     if not colour_dir.is_dir():
         raise SourceError(f"{folder}: no color/ folder (expected color/, depth/ and intrinsics.json)")
@@ -168,7 +176,7 @@ def _plain_entries(folder: Path, fps: float) -> list[_Entry]:
             head: path for head in ("transparent", "general")
             if (path := folder / "labels" / head / f"{colour.stem}.png").is_file()
         }
-        entries.append(_Entry(round(index * 1e9 / fps), colour, depth, labels))
+        entries.append(_Entry(start_ns + round(index * 1e9 / fps), colour, depth, labels))
     return entries
 
 

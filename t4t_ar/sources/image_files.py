@@ -63,7 +63,8 @@ def read_labels(path: Path, shape: tuple[int, int], colour: Path, classes: int |
     if image is None or image.ndim != 2 or image.dtype != np.uint8:
         raise SourceError(f"{path}: labels must be an 8-bit single-channel PNG of class indices")
     if image.shape != shape:
-        raise SourceError(f"{path}: labels are {image.shape[1]}x{image.shape[0]} but {colour.name} is {shape[1]}x{shape[0]}")
+        raise SourceError(f"{path}: labels are {image.shape[1]}x{image.shape[0]} "
+                          f"but {colour.name} is {shape[1]}x{shape[0]}")
     if classes is not None and image.max() >= classes:
         raise SourceError(f"{path}: holds class {image.max()}, but its head has {classes} classes")
     return image

@@ -1,8 +1,14 @@
-"""A live Intel RealSense camera (the paper's D435 class) through pyrealsense2: 640x480 at 30 fps, depth aligned to colour."""
+"""A live Intel RealSense camera (the paper's D435 class) through pyrealsense2: 640x480 at 30 fps, depth aligned
+to colour.
+
+Frame times follow the camera's own clock, placed so that the first frame is at the Unix time it arrived (the
+camera's clock may count from when it was powered on).
+"""
 
 from __future__ import annotations
 
 import importlib
+import time
 from collections.abc import Iterator
 from types import ModuleType
 
@@ -51,7 +57,7 @@ class RealSenseSource(FrameSource):
         return "RealSense camera (640x480, 30 fps)"
 
     def __iter__(self) -> Iterator[RGBDFrame]:
-        first_ns = None
+        offset_ns = None
         while True:
             try:
                 frameset = self._align.process(self._pipeline.wait_for_frames(FRAME_TIMEOUT_MS))
@@ -61,10 +67,10 @@ class RealSenseSource(FrameSource):
             if not colour or not depth:
                 continue
             stamp_ns = int(colour.get_timestamp() * 1e6)  # milliseconds from the device clock
-            first_ns = stamp_ns if first_ns is None else first_ns
+            offset_ns = time.time_ns() - stamp_ns if offset_ns is None else offset_ns
             rgb = np.asanyarray(colour.get_data()).copy()
             metres = np.asanyarray(depth.get_data()).astype(np.float32) * np.float32(self._depth_scale)
-            yield RGBDFrame(rgb, metres, self.intrinsics, stamp_ns - first_ns)
+            yield RGBDFrame(rgb, metres, self.intrinsics, stamp_ns + offset_ns)
 
     def close(self) -> None:
         if getattr(self, "_started", False):

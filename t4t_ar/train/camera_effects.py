@@ -37,8 +37,8 @@ def motion_blur(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     kernel = np.zeros((length, length), np.float32)
     kernel[length // 2] = 1.0
     turn = cv2.getRotationMatrix2D((length / 2 - 0.5, length / 2 - 0.5), float(rng.uniform(0, 180)), 1.0)
-    kernel = cv2.warpAffine(kernel, turn, (length, length))
-    return cv2.filter2D(image, -1, kernel / max(float(kernel.sum()), 1e-6))
+    smear = np.asarray(cv2.warpAffine(kernel, turn, (length, length)), np.float32)  # float32 already: no copy
+    return cv2.filter2D(image, -1, smear / max(float(smear.sum()), 1e-6))
 
 
 def defocus(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -57,7 +57,8 @@ def jpeg(image: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """JPEG compression at quality 20 to 85: blocks and ringing."""
     pixels = np.clip(image * 255 + 0.5, 0, 255).astype(np.uint8)
     ok, data = cv2.imencode(".jpg", pixels, [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(20, 86))])
-    return cv2.imdecode(data, cv2.IMREAD_UNCHANGED).astype(np.float32) / 255.0 if ok else image
+    decoded = cv2.imdecode(data, cv2.IMREAD_UNCHANGED) if ok else None
+    return decoded.astype(np.float32) / 255.0 if decoded is not None else image
 
 
 _APPLY = {"exposure": exposure, "white balance": white_balance, "vignetting": vignetting,

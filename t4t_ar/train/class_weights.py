@@ -11,11 +11,10 @@ from collections.abc import Sequence
 
 import numpy as np
 import torch
-from torch.utils.data import Dataset
 from tqdm import tqdm
 
 from t4t_ar.classes import HEAD_CLASSES
-from t4t_ar.train.datasets import IGNORE_INDEX
+from t4t_ar.train.datasets import IGNORE_INDEX, LabelledDataset
 
 WEIGHTINGS = {"none": 0.0, "sqrt-median-frequency": 0.5, "median-frequency": 1.0}
 
@@ -30,7 +29,7 @@ def median_frequency_weights(pixels: np.ndarray, image_pixels: np.ndarray, power
     return weights
 
 
-def class_weights(datasets: Sequence[Dataset], heads: Sequence[str], weighting: str,
+def class_weights(datasets: Sequence[LabelledDataset], heads: Sequence[str], weighting: str,
                   progress: bool = True) -> dict[str, torch.Tensor] | None:
     """Per head a weight a class, counted over `datasets`; None for `none`."""
     if WEIGHTINGS.get(weighting, 0.0) == 0.0:

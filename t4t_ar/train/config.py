@@ -1,6 +1,6 @@
 """Training configurations: TOML files, the bundled ones found by name (`t4t-ar train NAME`).
 
-The defaults are the paper's recipe (SPEC.md): AdamW, lr 1e-4, eps 1e-8, weight decay 1e-4, poly decay 0.9,
+The defaults are the paper's recipe (docs/model.md): AdamW, lr 1e-4, eps 1e-8, weight decay 1e-4, poly decay 0.9,
 decoder at 10x the encoder's rate, 512x512 inputs, horizontal flip, batch 4 per process, 100 epochs.
 A dataset entry (`[[train]]`, `[[val]]`) names its kind and root; a synthetic entry instead says which walks to
 render, and its images are cached under the run's output folder on first use.

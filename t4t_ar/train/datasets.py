@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -38,6 +39,14 @@ STANFORD_FOLDS = {1: {"train": ("1", "2", "3", "4", "6"), "test": ("5a", "5b")}}
 DATASET_KINDS = ("trans10k", "stanford2d3d", "synthetic")
 
 Sample = tuple[np.ndarray, dict[str, np.ndarray]]
+
+
+class LabelledDataset(Protocol):
+    """What training and scoring read of a dataset: its length and its samples, (rgb, labels by head)."""
+
+    def __len__(self) -> int: ...
+
+    def __getitem__(self, index: int) -> Sample: ...
 
 
 class DatasetError(UserError, ValueError):
@@ -190,13 +199,13 @@ def _read_labels(path: Path, shape: tuple[int, int], colour: Path, classes: int)
         raise DatasetError(str(error)) from None
 
 
-class SegmentationSamples(Dataset):
+class SegmentationSamples(Dataset[tuple[torch.Tensor, dict[str, torch.Tensor]]]):
     """Tensors for a model with heads `heads`: the image resized to `size` (H, W) and normalised, and per head
     the labels, resized by nearest neighbour unless `resize_labels` is False (evaluation scores the labels as
     they are), all `IGNORE_INDEX` for a head the dataset does not supervise; in training, a random horizontal
     flip and, optionally, colour jitter."""
 
-    def __init__(self, dataset: Dataset, heads: Sequence[str], size: tuple[int, int] | None,
+    def __init__(self, dataset: LabelledDataset, heads: Sequence[str], size: tuple[int, int] | None,
                  train: bool = False, colour_jitter: float = 0.0, seed: int = 0, resize_labels: bool = True,
                  flip: bool = True, camera_effects: float = 0.0) -> None:
         self.dataset, self.heads, self.size = dataset, tuple(heads), size
@@ -244,7 +253,7 @@ def jitter_colour(image: np.ndarray, strength: float, rng: np.random.Generator) 
     return np.clip(image, 0.0, 1.0).astype(np.float32)
 
 
-def open_dataset(kind: str, root: str | Path, split: str) -> Dataset:
+def open_dataset(kind: str, root: str | Path, split: str) -> LabelledDataset:
     """A dataset by kind (`trans10k`, `stanford2d3d`, `synthetic`), root folder and split."""
     if kind == "trans10k":
         return Trans10KDataset(root, split)

@@ -4,8 +4,11 @@ Each image supervises only the heads its dataset labels (the others see `IGNORE_
 learns Trans10K-v2 and Stanford2D3D together as the paper's did. Started by `torchrun`, the loop runs
 DistributedDataParallel (gloo on CPU, nccl on GPU) with a distributed sampler per epoch; only rank 0 writes.
 An output folder holds `model.pt` (this project's checkpoint format, with config and metrics), `last.pt` (what
-`--resume` continues from; Ctrl-C finishes the iteration at hand and writes it), `log.csv` (loss per head, learning rate, images/s, validation mIoU) and
-`curves.png`.
+`--resume` continues from; Ctrl-C finishes the iteration at hand and writes it), `log.csv` (loss per head, learning
+rate, images/s, validation mIoU) and `curves.png`.
+
+Longer than 450 lines on purpose: one run's loop, its resume and checkpoints and its processes share the run's
+state (`_Run`); the recipe's parts that stand alone live in config.py, datasets.py, metrics.py and class_weights.py.
 """
 
 from __future__ import annotations
@@ -19,24 +22,25 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import torch
 import torch.distributed as dist
 import torch.nn.functional as F
-from torch.utils.data import ConcatDataset, DataLoader, Dataset, DistributedSampler
+from torch.utils.data import ConcatDataset, DataLoader, DistributedSampler
 from tqdm import tqdm
 
+from t4t_ar.cpu import has_fast_bf16
 from t4t_ar.errors import UserError
 from t4t_ar.model import build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.checkpoint import check_state_fits, read_checkpoint
-from t4t_ar.cpu import has_fast_bf16
 from t4t_ar.model.trans4trans import Trans4Trans
 from t4t_ar.model.weights import DEMO_WEIGHTS, file_sha256
 from t4t_ar.train.class_weights import class_weights
 from t4t_ar.train.config import INIT_DEMO, DatasetConfig, TrainConfig, config_from_dict
 from t4t_ar.train.datasets import (
     IGNORE_INDEX,
+    LabelledDataset,
     RenderedSynthetic,
     SegmentationSamples,
     SyntheticDataset,
@@ -54,7 +58,11 @@ LOG_FIELDS = ("iteration", "epoch", "lr", "loss", "loss_transparent", "loss_gene
 
 
 class TrainingError(UserError, ValueError):
-    """A run that cannot start or continue (e.g. `--resume` without a state); names the file."""
+    """A run that cannot start or continue (e.g. resuming without a state); names the file."""
+
+
+class MissingInitError(TrainingError):
+    """The weights a config starts from (its `init`) are not there."""
 
 
 @dataclass(frozen=True)
@@ -122,9 +130,10 @@ def _barrier(job: Distributed) -> None:
         dist.barrier()
 
 
-def open_datasets(entries: tuple[DatasetConfig, ...], output: Path, role: str, job: Distributed) -> list[Dataset]:
+def open_datasets(entries: tuple[DatasetConfig, ...], output: Path, role: str,
+                  job: Distributed) -> list[LabelledDataset]:
     """The datasets of `entries`; synthetic ones are rendered into their cache first (by rank 0)."""
-    datasets = []
+    datasets: list[LabelledDataset] = []
     for number, entry in enumerate(entries):
         if entry.kind == "synthetic" and not entry.cache:
             views = plan_views(entry.scenes, entry.walks, entry.frames_per_walk, entry.first_seed)
@@ -204,7 +213,7 @@ def train_step(model: torch.nn.Module, optimizer: torch.optim.Optimizer, images:
     with torch.autocast(images.device.type, dtype=autocast or torch.float32, enabled=autocast is not None):
         outputs = model(images)
     losses = segmentation_loss({head: logits.float() for head, logits in outputs.items()}, targets, weights)
-    loss = sum(losses.values())
+    loss = cast(torch.Tensor, sum(losses.values()))  # a tensor: every model has a head
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     optimizer.step()
@@ -241,7 +250,7 @@ class _Run:
         self.val_sets = open_datasets(config.val, output, "val", job)
         if job.is_main:
             output.mkdir(parents=True, exist_ok=True)
-        self.samples = ConcatDataset([
+        self.samples: ConcatDataset[tuple[torch.Tensor, dict[str, torch.Tensor]]] = ConcatDataset([
             SegmentationSamples(dataset, self.heads, config.size, train=True, colour_jitter=config.colour_jitter,
                                 seed=config.seed, flip=config.flip, camera_effects=config.camera_effects)
             for dataset in train_sets])
@@ -266,8 +275,7 @@ class _Run:
         path = DEMO_WEIGHTS if init == INIT_DEMO else Path(init)
         if not path.is_file():
             what = "bundled demo weights" if init == INIT_DEMO else f"ImageNet PVT-{self.config.variant} weights"
-            raise TrainingError(f"{path}: the {what} this config starts from are not there; start "
-                                f"from another file (init), or from scratch (init none)")
+            raise MissingInitError(f"{path}: the {what} this config starts from are not there")
         meta = load_checkpoint(self.model, path)
         return {"path": str(path.resolve()), "sha256": file_sha256(path)}, meta
 
@@ -328,10 +336,12 @@ class _Run:
     def _epoch_batches(self) -> Iterator[tuple[torch.Tensor, dict[str, torch.Tensor]]]:
         """The rest of the current epoch's batches (the whole epoch unless resuming mid-way)."""
         epoch, done = divmod(self.iteration, self.batches_per_epoch)
-        sampler = DistributedSampler(self.samples, num_replicas=self.job.world_size, rank=self.job.rank,
-                                     shuffle=True, seed=self.config.seed, drop_last=True)
+        sampler: DistributedSampler[int] = DistributedSampler(
+            self.samples, num_replicas=self.job.world_size, rank=self.job.rank, shuffle=True, seed=self.config.seed,
+            drop_last=True)
         sampler.set_epoch(epoch)
         for part in self.samples.datasets:
+            assert isinstance(part, SegmentationSamples)
             part.epoch = epoch
         indices = list(sampler)[done * self.config.batch_size:]
         # The loader gets its own generator: drawing worker seeds from the global one would make a resumed
@@ -487,7 +497,8 @@ def write_log(path: Path, rows: list[dict[str, Any]]) -> None:
         writer = csv.DictWriter(handle, fieldnames=LOG_FIELDS, extrasaction="ignore")
         writer.writeheader()
         for row in rows:
-            writer.writerow({key: (f"{value:.6g}" if isinstance(value, float) else value) for key, value in row.items()})
+            writer.writerow({key: (f"{value:.6g}" if isinstance(value, float) else value)
+                             for key, value in row.items()})
     partial.replace(path)
 
 

@@ -8,11 +8,11 @@ from typing import Any
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader
 from tqdm import tqdm
 
 from t4t_ar.classes import HEAD_CLASSES
-from t4t_ar.train.datasets import SegmentationSamples
+from t4t_ar.train.datasets import LabelledDataset, SegmentationSamples
 from t4t_ar.train.metrics import ConfusionMatrix
 
 
@@ -20,7 +20,7 @@ def _collate(batch: list) -> tuple[torch.Tensor, list[dict[str, torch.Tensor]]]:
     return torch.stack([image for image, _ in batch]), [targets for _, targets in batch]
 
 
-def evaluate(model: torch.nn.Module, dataset: Dataset, heads: Sequence[str], size: tuple[int, int],
+def evaluate(model: torch.nn.Module, dataset: LabelledDataset, heads: Sequence[str], size: tuple[int, int],
              device: str | torch.device = "cpu", batch_size: int = 4, workers: int = 0,
              progress: bool = True) -> dict[str, ConfusionMatrix]:
     """A confusion matrix per head of `heads` that `dataset` supervises, accumulated over all of it."""
@@ -28,7 +28,7 @@ def evaluate(model: torch.nn.Module, dataset: Dataset, heads: Sequence[str], siz
 
 
 @torch.no_grad()
-def evaluate_by_group(model: torch.nn.Module, dataset: Dataset, heads: Sequence[str], size: tuple[int, int],
+def evaluate_by_group(model: torch.nn.Module, dataset: LabelledDataset, heads: Sequence[str], size: tuple[int, int],
                       groups: Sequence[str] | None, device: str | torch.device = "cpu", batch_size: int = 4,
                       workers: int = 0, progress: bool = True
                       ) -> tuple[dict[str, ConfusionMatrix], dict[str, dict[str, ConfusionMatrix]]]:
@@ -59,8 +59,8 @@ def evaluate_by_group(model: torch.nn.Module, dataset: Dataset, heads: Sequence[
     return matrices, by_group
 
 
-def labels_at(logits: torch.Tensor, shape: tuple[int, int]) -> np.ndarray:
-    """The class map of one image's logits (C, h, w) resized (bilinear) to `shape`."""
+def labels_at(logits: torch.Tensor, shape: Sequence[int]) -> np.ndarray:
+    """The class map of one image's logits (C, h, w) resized (bilinear) to `shape` (height, width)."""
     resized = F.interpolate(logits[None], size=tuple(shape), mode="bilinear", align_corners=False)
     return resized.argmax(1)[0].cpu().numpy().astype(np.uint8)
 

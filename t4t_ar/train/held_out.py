@@ -11,8 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
-
+from t4t_ar.model.trans4trans import Trans4Trans
 from t4t_ar.model.weights import file_sha256, input_size
 from t4t_ar.sources.synthetic import SCENES
 from t4t_ar.train.datasets import RenderedSynthetic
@@ -30,7 +29,7 @@ def held_out_views(scenes: Sequence[str], walks: int, frames: int) -> list[Synth
     return plan_views({name: 1.0 for name in scenes}, walks, frames, HELD_OUT_SEED)
 
 
-def score_held_out(model: torch.nn.Module, meta: Mapping[str, Any], scenes: Sequence[str], walks: int,
+def score_held_out(model: Trans4Trans, meta: Mapping[str, Any], scenes: Sequence[str], walks: int,
                    frames: int, render_size: tuple[int, int] = RENDER_SIZE) -> dict[str, Any]:
     """`{head: {"pixAcc", "mIoU", "per_class"}}` on held-out walks, rendered at `render_size` (W, H)."""
     dataset = RenderedSynthetic(held_out_views(scenes, walks, frames), *render_size)
@@ -46,7 +45,7 @@ def describe_held_out(scenes: Sequence[str], walks: int, frames: int,
             f"{render_size[0]}x{render_size[1]}")
 
 
-def score_held_out_sets(model: torch.nn.Module, meta: Mapping[str, Any], walks: int, frames: int,
+def score_held_out_sets(model: Trans4Trans, meta: Mapping[str, Any], walks: int, frames: int,
                         render_size: tuple[int, int] = RENDER_SIZE) -> dict[str, dict[str, Any]]:
     """`{set: {"what", "results"}}` for each of `HELD_OUT_SETS`."""
     return {name: {"what": describe_held_out(scenes, walks, frames, render_size),

@@ -1,4 +1,4 @@
-"""Pixel accuracy and mIoU accumulated over a whole split (SPEC.md), from a confusion matrix."""
+"""Pixel accuracy and mIoU accumulated over a whole split (docs/model.md), from a confusion matrix."""
 
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ class ConfusionMatrix:
         return {name: float(intersection[i] / union[i]) for i, name in enumerate(self.classes) if union[i] > 0}
 
     def mean_iou(self) -> float:
-        """The mean of `iou()` over the classes present (absent classes are left out, as SPEC.md says)."""
+        """The mean of `iou()` over the classes present (absent classes are left out, as docs/model.md says)."""
         ious = self.iou()
         return float(np.mean(list(ious.values()))) if ious else 0.0
 

@@ -7,18 +7,17 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 import torch
-from torch.utils.data import Dataset
 
 from t4t_ar.classes import HEAD_CLASSES
 from t4t_ar.render.label_maps import label_picture, legend
-from t4t_ar.train.datasets import SegmentationSamples
+from t4t_ar.train.datasets import LabelledDataset, SegmentationSamples
 from t4t_ar.train.evaluate import labels_at
 
 TILE = (256, 192)
 
 
 @torch.no_grad()
-def prediction_sheet(model: torch.nn.Module, dataset: Dataset, heads: Sequence[str], size: tuple[int, int],
+def prediction_sheet(model: torch.nn.Module, dataset: LabelledDataset, heads: Sequence[str], size: tuple[int, int],
                      count: int = 6, title: str = "") -> np.ndarray:
     """RGB sheet: colour, then truth and prediction for each head, for `count` images spread over `dataset`."""
     samples = SegmentationSamples(dataset, heads, size, resize_labels=False)

@@ -47,7 +47,8 @@ def plan_views(scenes: dict[str, float], walks: int, frames_per_walk: int, first
     if unknown:
         raise SyntheticDataError(f"unknown synthetic scenes {', '.join(unknown)}; choose from {', '.join(SCENES)}")
     if walks < 1 or frames_per_walk < 1 or not 1 <= frames_per_walk <= WALK_FRAMES:
-        raise SyntheticDataError(f"need at least 1 walk and 1..{WALK_FRAMES} frames a walk, got {walks} and {frames_per_walk}")
+        raise SyntheticDataError(f"need at least 1 walk and 1..{WALK_FRAMES} frames a walk, "
+                                 f"got {walks} and {frames_per_walk}")
     names = sorted(scenes)
     weights = np.array([scenes[name] for name in names], dtype=float)
     if not (np.all(weights >= 0) and weights.sum() > 0):
@@ -55,7 +56,7 @@ def plan_views(scenes: dict[str, float], walks: int, frames_per_walk: int, first
     rng = np.random.default_rng(first_seed)
     counts = np.floor(weights / weights.sum() * walks).astype(int)
     counts[np.argsort(-(weights / weights.sum() * walks - counts))[: walks - counts.sum()]] += 1
-    views = []
+    views: list[SyntheticView] = []
     seed = first_seed
     for name, count in zip(names, counts):
         for _ in range(count):
@@ -65,7 +66,8 @@ def plan_views(scenes: dict[str, float], walks: int, frames_per_walk: int, first
     return views
 
 
-def render_walk(views: Sequence[SyntheticView], width: int, height: int) -> list[tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]]:
+def render_walk(views: Sequence[SyntheticView], width: int,
+                height: int) -> list[tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]]:
     """Render views that share one walk: (rgb, labels by head, depth in metres) each."""
     source = SyntheticSource(views[0].scene, frames=WALK_FRAMES, seed=views[0].seed, width=width, height=height)
     rendered = []
@@ -119,7 +121,8 @@ def read_manifest(folder: str | Path) -> dict:
     """The manifest of a complete cache; a SyntheticDataError names what is missing."""
     path = Path(folder) / MANIFEST
     if not path.is_file():
-        raise SyntheticDataError(f"{folder}: not a synthetic cache (expected {MANIFEST}; an interrupted cache has none)")
+        raise SyntheticDataError(f"{folder}: not a synthetic cache "
+                                 f"(expected {MANIFEST}; an interrupted cache has none)")
     try:
         manifest = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError):

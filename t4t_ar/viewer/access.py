@@ -82,7 +82,7 @@ class PageAccess:
             origin = _single(request, "Origin")
             if origin != f"http://{host}":
                 return f"Origin {origin!r} is not this viewer's page"
-        if self.token is not None and not self._has_token(request, port):
+        if self.token is not None and not self._has_token(request, port, self.token):
             return "no valid token"
         return None
 
@@ -97,11 +97,11 @@ class PageAccess:
         # not ours is refused, which stops DNS rebinding.
         return self.host in ("0.0.0.0", "::", "") and _is_ip_literal(name)
 
-    def _has_token(self, request: Request, port: int) -> bool:
+    def _has_token(self, request: Request, port: int, token: str) -> bool:
         given = parse_qs(urlsplit(request.path).query).get(TOKEN_PARAMETER, [])
         cookies = _cookies(_single(request, "Cookie") or "")
         candidates = [*given, cookies.get(self.cookie_name(port), "")]
-        return any(hmac.compare_digest(c.encode(), self.token.encode()) for c in candidates if c)
+        return any(hmac.compare_digest(c.encode(), token.encode()) for c in candidates if c)
 
     def guard(self, process_request: Callable | None) -> Callable:
         """viser's request handler with these rules in front of it; answered pages get the token's cookie."""
@@ -142,12 +142,13 @@ def guarded_websockets(access: PageAccess) -> Iterator[None]:
         return original(handler, *args, process_request=access.guard(with_page_assets(process_request)),
                         **kwargs)
 
+    # websockets' serve is a class, which mypy will not see replaced; the patch is the point.
     with _serve_lock:
-        websockets_server.serve = serve
+        websockets_server.serve = serve  # type: ignore[misc,assignment]
         try:
             yield
         finally:
-            websockets_server.serve = original
+            websockets_server.serve = original  # type: ignore[misc]
 
 
 def _single(request: Request, name: str) -> str | None:

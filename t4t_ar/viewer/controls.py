@@ -10,17 +10,18 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import viser
 
 Validator = Callable[[Any], bool]
+Handle = TypeVar("Handle", bound=viser.GuiInputHandle)
 
 
-class Checked:
+class Checked(Generic[Handle]):
     """A viser input handle with a validator; `value` is always the last value that passed it."""
 
-    def __init__(self, handle: viser.GuiInputHandle, valid: Validator,
+    def __init__(self, handle: Handle, valid: Validator,
                  on_change: Callable[[viser.GuiEvent], None] | None = None) -> None:
         self.handle, self._valid = handle, valid
         self._value = handle.value
@@ -38,7 +39,7 @@ class Checked:
         if not self._valid(value):
             raise ValueError(f"{value!r} is not a valid value for {self.handle.label}")
         self._value = value
-        self.handle.value = value
+        self.handle.value = value  # type: ignore[misc]  # viser's value setter is not beside its getter: mypy misses it
 
     def __getattr__(self, name: str) -> Any:
         # Everything but the value (options, label, disabled...) is the handle's own.
@@ -52,7 +53,7 @@ class Checked:
         with self._lock:
             value = self.handle.value
             if not self._valid(value):
-                self.handle.value = self._value  # back on every page
+                self.handle.value = self._value  # type: ignore[misc]  # back on every page (viser's setter, as above)
                 return
             self._value = value
         for callback in self._callbacks:
@@ -61,8 +62,10 @@ class Checked:
 
 def one_of(options: Iterable[Any] | Callable[[], Iterable[Any]]) -> Validator:
     """Valid when the value is one of `options` (or of what the callable returns at the time)."""
-    fixed = None if callable(options) else tuple(options)
-    return lambda value: isinstance(value, str) and value in (fixed if fixed is not None else tuple(options()))
+    if callable(options):
+        return lambda value: isinstance(value, str) and value in tuple(options())
+    fixed = tuple(options)
+    return lambda value: isinstance(value, str) and value in fixed
 
 
 def number_in(low: float, high: float, integer: bool = False) -> Validator:

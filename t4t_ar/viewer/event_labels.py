@@ -86,7 +86,8 @@ def layout(labels: list[EventLabel], camera: viser.CameraHandle) -> list[tuple[P
     rotation, position, focal, width, height = camera_view(camera)
     pixels, depths = project(np.array([label.position for label in labels]), rotation, position, focal, width,
                              height)
-    requests, depth_of = [], {}
+    requests: list[LabelRequest] = []
+    depth_of: dict[tuple[float, float], float] = {}
     for label, pixel, depth in zip(labels, pixels, depths):
         if depth > NEAR_M and np.all(np.isfinite(pixel)):
             request = LabelRequest(label.text, (float(pixel[0]), float(pixel[1])), label.priority, label.distance_m)
@@ -94,10 +95,10 @@ def layout(labels: list[EventLabel], camera: viser.CameraHandle) -> list[tuple[P
             depth_of.setdefault(request.anchor, float(depth))
     placed = place_labels(requests, label_size, (width, height), keep_clear=[caption_band(width, height)])
     out = []
-    for label in placed:
-        x0, y0, x1, y1 = label.box
+    for shown in placed:
+        x0, y0, x1, y1 = shown.box
         centre = ((x0 + x1) / 2, (y0 + y1) / 2)
-        out.append((label, unproject(centre, depth_of[label.anchor], rotation, position, focal, width, height)))
+        out.append((shown, unproject(centre, depth_of[shown.anchor], rotation, position, focal, width, height)))
     return out
 
 

@@ -3,25 +3,22 @@ glass surfaces as meshes in the world)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from t4t_ar.frames import CameraIntrinsics, RGBDFrame
-from t4t_ar.perception.fusion import PointCloud, frame_cloud
+from t4t_ar.perception.fusion import PointCloud
 from t4t_ar.perception.scene import GlassSurface, SceneAnalyser, SceneAnalysis
-from t4t_ar.perception.segmenter import OracleSegmenter
+from t4t_ar.perception.world_map import map_cloud, recorded_analysis
 from t4t_ar.render.contrast import optical_view_image, simulate_cvd_image
 from t4t_ar.render.label_layout import Box
 from t4t_ar.render.overlay import OverlayRenderer
 
-CLOUD_STRIDE = 8
 MESH_CELL_PX = 12
 """Glass meshes are made of the region's 12-pixel cells laid onto its plane, so concave regions stay exact."""
 VISIONS = ("normal", "protan", "deutan", "tritan")
-
-_ORACLE = OracleSegmenter()
 
 
 @dataclass(frozen=True)
@@ -35,7 +32,7 @@ class FrameScene:
     analysis: SceneAnalysis | None
 
     @property
-    def labels(self) -> dict[str, np.ndarray] | None:
+    def labels(self) -> Mapping[str, np.ndarray] | None:
         """The frame's label maps, when recorded."""
         return self.frame.labels or None
 
@@ -49,9 +46,7 @@ class FrameScene:
 
 def frame_scene(index: int, frame: RGBDFrame, analyser: SceneAnalyser) -> FrameScene:
     """A frame with its glass planes found from its labels (no analysis without labels or depth)."""
-    analysis = None
-    if frame.labels and (frame.depth > 0).any():
-        analysis = analyser.analyse(frame, _ORACLE.segment(frame))
+    analysis = recorded_analysis(frame, analyser)
     pose = frame.pose.world_from_camera if frame.pose is not None else np.eye(4)
     return FrameScene(index, frame, np.asarray(pose, np.float64), frame.pose is not None, analysis)
 
@@ -81,15 +76,9 @@ def as_seen_by(picture: np.ndarray, vision: str) -> np.ndarray:
     return simulate_cvd_image(picture, vision)
 
 
-def scene_cloud(scene: FrameScene, renderer: OverlayRenderer, stride: int = CLOUD_STRIDE) -> PointCloud | None:
-    """The frame's points in the world, in palette colours where labelled; None without depth."""
-    depth = scene.depth
-    if depth is None:
-        return None
-    regions = renderer.regions(scene.labels) if scene.labels is not None else None
-    table = renderer.tables.colour if regions is not None else None
-    return frame_cloud(depth, scene.frame.intrinsics, scene.world_from_camera, scene.frame.rgb, regions, table,
-                       stride=stride)
+def scene_cloud(scene: FrameScene, renderer: OverlayRenderer) -> PointCloud | None:
+    """The frame's points in the world as the map takes them, in palette colours where labelled; None without depth."""
+    return map_cloud(scene.frame, scene.world_from_camera, renderer, scene.labels, scene.analysis)
 
 
 def glass_mesh(surface: GlassSurface, intrinsics: CameraIntrinsics, world_from_camera: np.ndarray,

@@ -13,11 +13,21 @@ import numpy as np
 import viser
 
 from t4t_ar.classes import OVERLAY_CLASSES
-from t4t_ar.render.palette import (
-    BUNDLED_PALETTES, MAX_DESCRIPTION_CHARS, MAX_OUTLINE_PX, PALETTE_DIR, PALETTE_NAME, STYLES, Palette,
-    PaletteError, load_palette, palette_from_dict, palette_toml, save_palette,
-)
 from t4t_ar.render.overlay import OverlayRenderer
+from t4t_ar.render.palette import (
+    BUNDLED_PALETTES,
+    MAX_DESCRIPTION_CHARS,
+    MAX_OUTLINE_PX,
+    PALETTE_DIR,
+    PALETTE_NAME,
+    STYLES,
+    Palette,
+    PaletteError,
+    load_palette,
+    palette_from_dict,
+    palette_toml,
+    save_palette,
+)
 from t4t_ar.render.palette_check import FrameReadout, frame_readouts
 from t4t_ar.text import markdown_safe, shortened
 from t4t_ar.viewer.controls import Checked, boolean, colour, number_in, one_of, text_up_to
@@ -38,8 +48,8 @@ def palette_files(folder: Path) -> dict[str, Path]:
 def save_palette_as(palette: Palette, name: str, description: str, folder: Path, replace: bool) -> Path:
     """Writes `palette` under a new name into `folder` after validating it; PaletteError says why it cannot."""
     if not PALETTE_NAME.fullmatch(name):
-        raise PaletteError(f"{shortened(name, 40)!r}: a palette name is 1 to 64 letters, digits, '-' or '_', starting with a letter "
-                           "or digit")
+        raise PaletteError(f"{shortened(name, 40)!r}: a palette name is 1 to 64 letters, digits, '-' or '_', "
+                           "starting with a letter or digit")
     if name in BUNDLED_PALETTES:
         raise PaletteError(f"{name}: is a bundled palette, which is never overwritten; choose another name")
     path = Path(folder) / f"{name}.toml"
@@ -75,7 +85,7 @@ class PalettePanel:
         self._lock = threading.Lock()
         self._syncing = False
         self._renderers: dict[tuple[int, str], OverlayRenderer] = {}
-        self._controls: dict[str, dict[str, viser.GuiInputHandle]] = {}
+        self._controls: dict[str, dict[str, Checked]] = {}
         self._readouts: dict[str, viser.GuiMarkdownHandle] = {}
         with server.gui.add_folder("Palette"):
             files = palette_files(self.folder)
@@ -120,7 +130,7 @@ class PalettePanel:
         style = self.palette.classes[name]
         with self.server.gui.add_folder(name, expand_by_default=False):
             gui = self.server.gui
-            controls = {
+            controls: dict[str, Checked] = {
                 "colour": Checked(gui.add_rgb("Colour", style.colour), colour),
                 "opacity": Checked(gui.add_slider("Opacity", 0.0, 1.0, 0.05, style.opacity), number_in(0.0, 1.0)),
                 "style": Checked(gui.add_dropdown("Style", STYLES, initial_value=style.style), one_of(STYLES)),
@@ -130,7 +140,10 @@ class PalettePanel:
             }
             self._readouts[name] = gui.add_markdown("")
         for field, control in controls.items():
-            control.on_update(lambda _, name=name, field=field: self._edit(name, field))
+            def edited(_: viser.GuiEvent, field: str = field) -> None:
+                self._edit(name, field)
+
+            control.on_update(edited)
         self._controls[name] = controls
 
     def _add_save(self) -> None:

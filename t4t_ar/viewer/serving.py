@@ -4,12 +4,13 @@ open, and a Viewer over a recording with its timeline loading in the background.
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import logging
 import socket
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from t4t_ar.errors import UserError
 from t4t_ar.text import terminal_safe
@@ -42,13 +43,10 @@ class ServedPage:
 
 
 def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: Palette, palette_dir: Path,
-                   notes: list[str], **view_options: object) -> tuple[Viewer, TimelineLoader]:
+                   notes: list[str], **view_options: Any) -> tuple[Viewer, TimelineLoader]:
     """A Viewer over a recording, with its timeline loading in the background; returns (viewer, loader)."""
-    from t4t_ar.perception.scene import SceneAnalyser
-    from t4t_ar.render.overlay import OverlayRenderer
-    from t4t_ar.viewer.app import RecordingFeed, Viewer
-    from t4t_ar.viewer.frame_scene import frame_scene, scene_cloud
-    from t4t_ar.viewer.timeline import Timeline, TimelineLoader
+    from t4t_ar.viewer.app import Viewer
+    from t4t_ar.viewer.feeds import RecordingFeed
 
     feed = RecordingFeed(reader)
     start = reader.first_readable() or 0  # a damaged first frame must not stop the viewer
@@ -57,17 +55,24 @@ def open_recording(server: viser.ViserServer, reader: RecordingReader, palette: 
         notes.append("no labels in this recording: shown plainly, nothing highlighted")
     if not first.has_pose:
         notes.append("no poses in this recording: the camera stays at the origin")
-    timeline = Timeline(reader.frame_times)
-    analyser, renderer = SceneAnalyser(tracking=False), OverlayRenderer(palette)  # frames come in any order
-
-    def map_from_frame(frame):
-        return scene_cloud(frame_scene(0, frame, analyser), renderer) if frame.pose is not None else None
-
-    loader = TimelineLoader(reader.path, timeline, map_from_frame).start()
-    viewer = Viewer(server, feed, timeline, palette, palette_dir, title=reader.path.name, notes=notes,
+    loader = load_timeline(reader, palette)
+    viewer = Viewer(server, feed, loader.timeline, palette, palette_dir, title=reader.path.name, notes=notes,
                     has_guidance=reader.info().has_guidance, **view_options)
     viewer.seek(start)
     return viewer, loader
+
+
+def load_timeline(reader: RecordingReader, palette: Palette) -> TimelineLoader:
+    """The recording's timeline, loading in the background; without point clouds its map is made from the frames'
+    depth as `export --ply` makes it."""
+    from t4t_ar.perception.scene import SceneAnalyser
+    from t4t_ar.perception.world_map import recorded_cloud
+    from t4t_ar.render.overlay import OverlayRenderer
+    from t4t_ar.viewer.timeline import Timeline, TimelineLoader
+
+    analyser, renderer = SceneAnalyser(tracking=False), OverlayRenderer(palette)  # frames come in any order
+    map_from_frame = functools.partial(recorded_cloud, renderer=renderer, analyser=analyser)
+    return TimelineLoader(reader.path, Timeline(reader.frame_times), map_from_frame).start()
 
 
 def start_server(host: str, port: int, token: str | None) -> viser.ViserServer:

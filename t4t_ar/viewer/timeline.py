@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from t4t_ar.frames import RGBDFrame
-from t4t_ar.perception.fusion import PointCloud, VoxelMap, empty_cloud
+from t4t_ar.perception.fusion import MAP, PointCloud, empty_cloud
 from t4t_ar.perception.guidance import FeedbackEvent
 from t4t_ar.perception.speech import AudioClip
 from t4t_ar.record.codec import decode_pose
@@ -22,12 +22,6 @@ from t4t_ar.record.events import decode_audio, decode_event
 from t4t_ar.record.points import decode_points
 from t4t_ar.record.reader import RecordingReader
 from t4t_ar.record.schema import AUDIO_TOPIC, GUIDANCE_EVENTS_TOPIC, POINTS_TOPIC, TF_TOPIC
-
-MAP_VOXEL_M = 0.05
-MAP_MAX_VOXELS = 200_000
-"""The accumulated map's cap: the server's memory and what is sent to the browser stay bounded."""
-MAP_STRIDE = 8
-"""A recording without point clouds is mapped from every 8th pixel of its depth."""
 
 
 @dataclass(frozen=True)
@@ -47,7 +41,7 @@ class Timeline:
         self._poses: dict[int, np.ndarray] = {}
         self._events: list[tuple[int, FeedbackEvent]] = []
         self._clips: list[TimedClip] = []
-        self._map = VoxelMap(MAP_VOXEL_M, MAP_MAX_VOXELS)
+        self._map = MAP.new_map()
         self._map_version = 0
         self._lock = threading.Lock()
 
@@ -145,7 +139,7 @@ class TimelineLoader:
             with RecordingReader(self.path) as reader:
                 self._read_messages(reader)
                 if self.timeline.map_version == 0 and self._map_from_frame is not None:
-                    self._map_depth(reader)
+                    self._map_depth(reader, self._map_from_frame)
         except RecordingError as error:
             self.error = str(error)
         finally:
@@ -174,12 +168,12 @@ class TimelineLoader:
         else:
             timeline.add_cloud(decode_points(message))
 
-    def _map_depth(self, reader: RecordingReader) -> None:
+    def _map_depth(self, reader: RecordingReader, map_from_frame: Callable[[RGBDFrame], PointCloud | None]) -> None:
         for index in range(len(reader)):
             if self._stop.is_set():
                 return
             try:
-                cloud = self._map_from_frame(reader.frame(index))
+                cloud = map_from_frame(reader.frame(index))
             except RecordingError:
                 continue
             if cloud is not None:

@@ -1,4 +1,4 @@
-"""Parameters and GFLOPs against the paper's Table 1 (SPEC.md), and the full count."""
+"""Parameters and GFLOPs against the paper's Table 1 (docs/model.md), and the full count."""
 
 from __future__ import annotations
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 
 import pytest
-from cli_runner import t4t_ar
 
+from cli_runner import t4t_ar
 from t4t_ar.model.weights import DEMO_LABEL, DEMO_WEIGHTS, default_weights, input_size, load_model
 from t4t_ar.train.config import config_from_dict
 from t4t_ar.train.datasets import RenderedSynthetic

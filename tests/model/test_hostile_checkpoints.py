@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 import tomli_w
 import torch
-from cli_runner import assert_user_error, t4t_ar_peak
 
+from cli_runner import assert_user_error, t4t_ar_peak
 from t4t_ar.model import CheckpointError, build_model, load_checkpoint, save_checkpoint
 from t4t_ar.model.checkpoint import (
     MAX_CHECKPOINT_BYTES,
@@ -164,7 +164,7 @@ def test_an_entry_inflating_a_hundred_times_is_refused_under_the_total_cap(tmp_p
     path = _bomb(tmp_path / "dense.pt", 2**27)  # 128 MiB of zeros in about 130 kB
     with pytest.raises(CheckpointError, match=r"would inflate \d+ times \(a zip bomb\)"):
         read_checkpoint(path)
-    info = [info for info in zipfile.ZipFile(path).infolist() if info.filename.endswith("/data/0")][0]
+    info = next(info for info in zipfile.ZipFile(path).infolist() if info.filename.endswith("/data/0"))
     assert info.file_size > MAX_COMPRESSION_RATIO * info.compress_size
 
 

@@ -6,7 +6,13 @@ import pytest
 
 from t4t_ar.model import weights
 from t4t_ar.perception.backends import (
-    MIN_AGREEMENT, Trial, choice_key, fastest, offered_variants, read_choice, write_choice,
+    MIN_AGREEMENT,
+    Trial,
+    choice_key,
+    fastest,
+    offered_variants,
+    read_choice,
+    write_choice,
 )
 
 # Measured on this project's machine (2 cores, AMX): the demo weights at 320x256 on held-out frames, and

@@ -182,7 +182,7 @@ def test_a_walk_fuses_into_floor_voxels_on_the_floor(renderer) -> None:
         frame = source.frame(index)
         voxels.integrate(frame_cloud(source.render(index).depth_surface, frame.intrinsics,
                                      frame.pose.world_from_camera, frame.rgb, renderer.regions(frame.labels),
-                                     renderer.tables.colour))
+                                     renderer.tables.colour, stride=4))
     fused = voxels.cloud()
     floor = fused.points[fused.labels == FLOOR]
     assert len(floor) > 100

@@ -12,7 +12,12 @@ from t4t_ar.classes import TRANS10K_CLASSES
 from t4t_ar.perception.fusion import VoxelMap, frame_cloud
 from t4t_ar.perception.glass_planes import fit_glass_plane, plane_evidence
 from t4t_ar.perception.glass_tracking import (
-    CONFIRM_FRAMES, FORGET_FRAMES, MAX_PLANES, TENTATIVE_FRAMES, GlassTracker, RegionGlass,
+    CONFIRM_FRAMES,
+    FORGET_FRAMES,
+    MAX_PLANES,
+    TENTATIVE_FRAMES,
+    GlassTracker,
+    RegionGlass,
 )
 from t4t_ar.perception.scene import SceneAnalyser
 from t4t_ar.perception.segmenter import OracleSegmenter
@@ -142,7 +147,8 @@ def test_the_map_of_a_short_walk_puts_the_glass_door_on_the_door():
         analysis = analyser.analyse(frame, segmenter.segment(frame))
         door = frame.labels["transparent"] == GLASS_DOOR
         regions = (door & ~analysis.off_pane).astype(np.uint8)
-        cloud = frame_cloud(analysis.depth, frame.intrinsics, frame.pose.world_from_camera, frame.rgb, regions)
+        cloud = frame_cloud(analysis.depth, frame.intrinsics, frame.pose.world_from_camera, frame.rgb, regions,
+                            stride=4)
         world.integrate(cloud)
         labelled, fused = labelled + int((door & (frame.depth > 0)).sum()), fused + int(regions.sum())
     cloud = world.cloud()

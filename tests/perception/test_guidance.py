@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from t4t_ar.perception.guidance import (
-    FeedbackEvent, GuidanceConfig, Guide, Priority, clock_direction, spoken_distance,
+    FeedbackEvent,
+    GuidanceConfig,
+    Guide,
+    Priority,
+    clock_direction,
+    spoken_distance,
 )
 from t4t_ar.perception.scene import GlassSurface, SceneAnalysis, SeenObject
 
@@ -267,7 +272,8 @@ def test_a_glass_door_in_a_glass_wall_is_named_before_the_wall_again() -> None:
     guide = Guide()
     first = guide.update(analysis(0.0, stuff={"glass wall": 0.3, "glass door": 0.1}, glass=(wall, door)))
     # At 2 s the wall is still the largest and 43% closer, which would allow a repeat; the door comes first.
-    second = guide.update(analysis(2.0, stuff={"glass wall": 0.4, "glass door": 0.15}, glass=(closer_wall, closer_door)))
+    second = guide.update(analysis(2.0, stuff={"glass wall": 0.4, "glass door": 0.15},
+                                   glass=(closer_wall, closer_door)))
     assert texts(first) == ["glass wall, 11 o'clock, 7 metres"]
     assert texts(second) == ["glass door, 12 o'clock, 4 metres"]
 

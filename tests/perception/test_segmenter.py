@@ -17,7 +17,11 @@ from t4t_ar.model.weights import NoWeightsError
 from t4t_ar.perception.backends import choice_path, offered_variants, open_segmenter
 from t4t_ar.perception.segmentation import STUFF, from_logits
 from t4t_ar.perception.segmenter import (
-    OnnxRuntimeSegmenter, OracleSegmenter, SegmenterError, TorchSegmenter, onnx_cache_path,
+    OnnxRuntimeSegmenter,
+    OracleSegmenter,
+    SegmenterError,
+    TorchSegmenter,
+    onnx_cache_path,
 )
 from t4t_ar.sources.synthetic import SyntheticSource
 
@@ -106,7 +110,7 @@ def test_a_missing_checkpoint_is_named(tmp_path):
 
 def test_without_weights_the_message_names_both_ways_out(monkeypatch, tmp_path):
     monkeypatch.setattr(weights, "DEMO_WEIGHTS", tmp_path / "absent.pt")
-    with pytest.raises(NoWeightsError, match=r"pass --weights CHECKPOINT, or train the demo weights"):
+    with pytest.raises(NoWeightsError, match=r"no weights: give a checkpoint, or train the demo weights"):
         open_segmenter("onnxruntime")
 
 

@@ -9,7 +9,15 @@ import pytest
 
 from t4t_ar.perception.guidance import FeedbackEvent, Priority
 from t4t_ar.perception.speech import (
-    MISSING_ESPEAK_WARNING, AudioClip, Speaker, SpeechError, SpeechQueue, earcon, find_espeak, pan, parse_wav,
+    MISSING_ESPEAK_WARNING,
+    AudioClip,
+    Speaker,
+    SpeechError,
+    SpeechQueue,
+    earcon,
+    find_espeak,
+    pan,
+    parse_wav,
 )
 
 needs_espeak = pytest.mark.skipif(find_espeak() is None, reason="espeak-ng is not installed")

@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from recording_fixtures import make_frame, write_recording
 
+from recording_fixtures import make_frame, write_recording
 from t4t_ar.frames import RGBDFrame
 
 

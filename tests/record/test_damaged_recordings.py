@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from recording_fixtures import START_NS, assert_same_frame, finishes, make_frame
 
 from cli_runner import t4t_ar, write_foreign_mcap
 from hostile_files import assert_one_line, stderr_lines
+from recording_fixtures import START_NS, assert_same_frame, finishes, make_frame
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.record import RecordingError, RecordingReader
 from t4t_ar.viewer.timeline import Timeline, TimelineLoader
@@ -72,13 +72,13 @@ def mutations(data: bytes, table, seed: int) -> list[tuple[str, bytes, frozenset
     for at, length in zip(rng.integers(MAGIC_END, size, 10), rng.integers(1, 30_000, 10)):
         at, end_at = int(at), min(size, int(at + length))
         cases.append((f"{end_at - at} bytes cut out at {at}", data[:at] + data[end_at:],
-                      kept(table, lambda s, e: s < end_at and at < e)))
+                      kept(table, lambda s, e, at=at, end_at=end_at: s < end_at and at < e)))
     for at, length, where in zip(rng.integers(MAGIC_END, size, 10), rng.integers(1, 30_000, 10),
                                  rng.integers(MAGIC_END, size, 10)):
         at, where = int(at), int(where)
         piece = data[at: at + int(length)]
         cases.append((f"{len(piece)} bytes from {at} copied in at {where}", data[:where] + piece + data[where:],
-                      kept(table, lambda s, e: s < where < e)))
+                      kept(table, lambda s, e, where=where: s < where < e)))
     every = kept(table, lambda s, e: False)
     start = summary_start(data)
     cases.append(("summary destroyed", data[:start] + rng.bytes(size - 28 - start) + data[-28:], every))
@@ -134,7 +134,7 @@ def test_every_intact_frame_survives_every_kind_of_damage(recording: Path, table
 def test_a_damaged_first_chunk_without_a_footer_keeps_the_rest(recording: Path, table, tmp_path: Path) -> None:
     # the channels are defined in the first chunk only: without it, they come from the summary's copies
     data = bytearray(recording.read_bytes())
-    start, end, _ = table[0]
+    start, _, _ = table[0]
     data[start + 50: start + 90] = bytes(40)
     path = tmp_path / "first.mcap"
     path.write_bytes(bytes(data[:-28]))

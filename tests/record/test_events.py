@@ -13,13 +13,17 @@ from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.RawAudio_pb2 import RawAudio
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
-from recording_fixtures import make_frame
 
+from recording_fixtures import make_frame
 from t4t_ar.perception.guidance import FeedbackEvent, Priority
 from t4t_ar.perception.speech import AudioClip, earcon, pan
 from t4t_ar.record import RecordingError, RecordingReader, RecordingWriter
 from t4t_ar.record.events import (
-    GUIDANCE_EVENTS_TOPIC, decode_audio, decode_event, encode_audio, encode_event,
+    GUIDANCE_EVENTS_TOPIC,
+    decode_audio,
+    decode_event,
+    encode_audio,
+    encode_event,
 )
 from t4t_ar.record.schema import AUDIO_TOPIC, GUIDANCE_TOPIC
 

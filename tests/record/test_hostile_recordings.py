@@ -22,10 +22,10 @@ from mcap.data_stream import RecordBuilder
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, McapRecord, MessageIndex, Metadata, MetadataIndex
 from mcap.stream_reader import StreamReader
-from recording_fixtures import HEIGHT, WIDTH, make_frame, write_recording
 
 from cli_runner import t4t_ar_peak
 from hostile_files import assert_one_line, assert_within_memory, forged_jpeg
+from recording_fixtures import HEIGHT, WIDTH, make_frame, write_recording
 from t4t_ar.frames import CameraIntrinsics, RGBDFrame
 from t4t_ar.record import RecordingReader, RecordingWriter
 from t4t_ar.record.codec import encode_frame
@@ -186,10 +186,12 @@ def bombs(tmp_path_factory, plain) -> dict[str, Path]:
     folder = tmp_path_factory.mktemp("bombs")
     made = {}
     for compression in ("zstd", "lz4"):
-        made[f"{compression}-cut"] = _rewritten(plain, folder / f"{compression}-cut.mcap",
-                                                lambda k, c: bomb(c, compression) if k == 2 else c, summary=False)
-        made[f"{compression}-indexed"] = _rewritten(plain, folder / f"{compression}-indexed.mcap",
-                                                    lambda k, c: bomb(c, compression) if k == 2 else c)
+        made[f"{compression}-cut"] = _rewritten(
+            plain, folder / f"{compression}-cut.mcap",
+            lambda k, c, compression=compression: bomb(c, compression) if k == 2 else c, summary=False)
+        made[f"{compression}-indexed"] = _rewritten(
+            plain, folder / f"{compression}-indexed.mcap",
+            lambda k, c, compression=compression: bomb(c, compression) if k == 2 else c)
     # a chunk that understates its size: only inflating it can tell
     made["zstd-lying"] = _rewritten(plain, folder / "zstd-lying.mcap",
                                     lambda k, c: bomb(c, "zstd", declared=c.uncompressed_size) if k == 2 else c)

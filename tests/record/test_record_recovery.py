@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from recording_fixtures import assert_same_frame, finishes, make_frame
 
+from recording_fixtures import assert_same_frame, finishes, make_frame
 from t4t_ar.frames import RGBDFrame
 from t4t_ar.record import RecordingError, RecordingReader, read_info
 
@@ -49,7 +49,7 @@ def test_truncated_at_chunk_boundaries_keeps_every_complete_frame(recording: Pat
                                                                   tmp_path: Path) -> None:
     spans = chunk_spans(recording)
     for kept in (1, 5, len(spans)):
-        cut = damaged_copy(recording, tmp_path / f"cut{kept}.mcap", lambda data: data[: spans[kept - 1][1]])
+        cut = damaged_copy(recording, tmp_path / f"cut{kept}.mcap", lambda data, kept=kept: data[: spans[kept - 1][1]])
         recovered, read = read_all(cut)
         assert recovered and len(read) == kept
         for written, back in zip(frames, read):

@@ -13,8 +13,8 @@ import pytest
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
-from recording_fixtures import make_frame
 
+from recording_fixtures import make_frame
 from t4t_ar.record import RecordingWriter
 
 RERUN = Path(sys.executable).with_name("rerun")

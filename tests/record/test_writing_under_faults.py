@@ -22,7 +22,8 @@ from t4t_ar.source_names import open_source
 
 RERUN = SCRIPT.with_name("rerun")
 FRAMES = 60
-SMALL = ["corridor-glass-door", "--frames", str(FRAMES), "--size", "160x120"]
+SMALL = ["corridor-glass-door", "--frames", str(FRAMES), "--size", "160x120", "--start-time", "0"]
+"""A synthetic walk that is the same in every run, its times too: `synth` is compared frame by frame with `walk`."""
 DISK_BYTES = 1_000_000
 """The small disk: room for about half of the 60 frames."""
 
@@ -135,15 +136,15 @@ def test_sigkill_loses_at_most_the_frame_being_written(tmp_path, command, scene,
     output, partial = tmp_path / "killed.mcap", tmp_path / "killed.partial.mcap"
     args = (["synth", scene, "--frames", str(frames), "--size", f"{size[0]}x{size[1]}"] if command == "synth"
             else ["run", f"synthetic:{scene}", "--frames", str(frames), "--segmenter", "oracle"])
-    stderr = _killed([*args, "-o", str(output)], partial, once_bytes)
+    stderr = _killed([*args, "--start-time", "0", "-o", str(output)], partial, once_bytes)
     shown = [int(done) for done in re.findall(r"(\d+)/\d+ \[", stderr)]
     assert not output.exists()
     with RecordingReader(partial) as reader:
         assert reader.recovered and len(reader) >= max(shown, default=1)  # each frame shown as done is there
         count, last = len(reader), reader.frame(len(reader) - 1)
-    source = open_source(f"synthetic:{scene}", frames=frames, size=size)
+    source = open_source(f"synthetic:{scene}", frames=frames, size=size, start_ns=0)  # the same walk, times too
     with source:
-        for k, frame in zip(range(count), source):
+        for k, frame in zip(range(count), source):  # noqa: B007 - the last k and frame are checked below
             pass
     assert k == count - 1 and last.timestamp_ns == frame.timestamp_ns
     np.testing.assert_allclose(last.depth, np.rint(frame.depth * 1000) / 1000, atol=1e-6)

@@ -4,8 +4,16 @@ import numpy as np
 import pytest
 
 from t4t_ar.render.contrast import (
-    OPTICAL_DISPLAY_GAIN, OPTICAL_TRANSMISSION, boundary_contrast, contrast_ratio, delta_e_2000, delta_e_2000_lab,
-    machado_matrix, optical_luminance, relative_luminance, simulate_cvd,
+    OPTICAL_DISPLAY_GAIN,
+    OPTICAL_TRANSMISSION,
+    boundary_contrast,
+    contrast_ratio,
+    delta_e_2000,
+    delta_e_2000_lab,
+    machado_matrix,
+    optical_luminance,
+    relative_luminance,
+    simulate_cvd,
 )
 
 

@@ -8,8 +8,8 @@ import cv2
 import numpy as np
 import pytest
 import tomli_w
-from cli_runner import assert_user_error, t4t_ar, t4t_ar_peak
 
+from cli_runner import assert_user_error, t4t_ar, t4t_ar_peak
 from t4t_ar.render.palette import (
     MAX_DESCRIPTION_CHARS,
     MAX_PALETTE_BYTES,

@@ -217,6 +217,6 @@ def test_a_palette_with_very_large_labels_still_labels_the_glass_door():
     picture = renderer.render(rgb, {"transparent": transparent, "general": general}, depth, depth_is_solid=True)
     boxes = renderer.last_label_boxes
     assert len(boxes) == 1, "at label_scale 4 the text would be wider than the picture; it is shrunk, not dropped"
-    x0, y0, x1, y1 = boxes[0]
-    assert 0 <= x0 and x1 <= width and x1 - x0 > 0.8 * width
+    x0, _, x1, _ = boxes[0]
+    assert x0 >= 0 and x1 <= width and x1 - x0 > 0.8 * width
     assert_boxes_are_drawn_labels(picture, boxes)

@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
+from palette_fixtures import plain_palette
 from t4t_ar.classes import STANFORD2D3D_CLASSES, TRANS10K_CLASSES
 from t4t_ar.render.overlay import OverlayRenderer, _distance_text
-
-from palette_fixtures import plain_palette
 
 H, W = 120, 160
 GREY = 100

@@ -2,18 +2,17 @@
 
 import pytest
 
+from palette_fixtures import plain_palette
 from t4t_ar.classes import OVERLAY_CLASSES
 from t4t_ar.render.palette import DEFAULT_PALETTE, PaletteError, bundled_palettes, load_palette, save_palette
 from t4t_ar.render.palette_check import GLASS_STUFF, check_palette, class_contrast
-
-from palette_fixtures import plain_palette
 
 REQUIRED = {"high-contrast", "yellow-on-dark", "cvd-safe", "monochrome-outline", "see-through", "trans4trans-official"}
 
 
 def test_the_bundled_palettes_are_there_and_load():
     names = {path.stem for path in bundled_palettes()}
-    assert REQUIRED <= names and DEFAULT_PALETTE in names
+    assert names >= REQUIRED and DEFAULT_PALETTE in names
     for path in bundled_palettes():
         palette = load_palette(path)
         assert palette.name == path.stem and palette.description
@@ -53,7 +52,8 @@ def test_class_contrast_counts_the_most_visible_tone():
     wall = (240, 240, 235)
     assert class_contrast(uncased.classes["window"], wall, "video") == pytest.approx(1.0, abs=0.2)
     # on an additive display a black casing adds no light: the same contrast with it and without
-    assert class_contrast(cased.classes["window"], wall, "optical") == class_contrast(uncased.classes["window"], wall, "optical")
+    assert class_contrast(cased.classes["window"], wall, "optical") \
+        == class_contrast(uncased.classes["window"], wall, "optical")
 
 
 BASE = 'name = "x"\ndescription = "y"\n' + "".join(f'[classes."{n}"]\ncolour = "#FFFFFF"\n' for n in OVERLAY_CLASSES)

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from cli_runner import assert_user_error, t4t_ar, t4t_ar_peak
-from hostile_files import assert_one_line, assert_within_memory, forged_jpeg, forged_png
 from folder_fixtures import HEIGHT, WIDTH, colour_image, depth_units, write_plain, write_tum
+from hostile_files import assert_one_line, assert_within_memory, forged_jpeg, forged_png
 from t4t_ar.image_header import MAX_IMAGE_PIXELS, ImageHeaderError, checked_size, image_size
 
 # ---- the header reader ------------------------------------------------------------------------------------------
@@ -49,7 +49,7 @@ def test_image_size_reads_real_encoder_output(kind, width, height):
 
 
 def test_image_size_skips_segments_before_the_frame_header():
-    ok, encoded = cv2.imencode(".jpg", colour_image(0))
+    _, encoded = cv2.imencode(".jpg", colour_image(0))
     data = encoded.tobytes()
     # an APP1 segment holding bytes that look like a frame header, and fill bytes before the next marker
     fake_sof = b"\xff\xc0\x00\x11\x08\x75\x30\x75\x30"

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
+import time
+
 import numpy as np
 import pytest
 
@@ -41,7 +44,7 @@ def test_every_scene_yields_valid_labelled_frames(scene: str) -> None:
     for index, frame in enumerate(frames):
         assert (frame.width, frame.height) == (160, 120)
         assert frame.intrinsics.fx == pytest.approx(615.0 / 4)
-        assert frame.timestamp_ns == round(index * 1e9 / 30.0)
+        assert frame.timestamp_ns == source.start_ns + round(index * 1e9 / 30.0)
         assert frame.pose is not None
         assert frame.labels["transparent"].max() < len(TRANS10K_CLASSES)
         assert frame.labels["general"].max() < len(STANFORD2D3D_CLASSES)
@@ -61,6 +64,16 @@ def test_same_arguments_give_identical_frames_and_seeds_differ() -> None:
     assert not np.array_equal(first[0].rgb, other[0].rgb)
     corridor = [SyntheticSource("corridor-glass-door", frames=1, seed=s, **SMALL).frame(0).rgb for s in (0, 1)]
     assert not np.array_equal(*corridor), "named scenes vary with the seed too"
+
+
+def test_a_walk_starts_now_unless_told_when() -> None:
+    before = time.time_ns()
+    now = SyntheticSource("corridor-glass-door", frames=2, **SMALL)
+    assert before <= now.frame_times()[0] <= time.time_ns()
+    assert now.frame(0).timestamp_ns == now.frame_times()[0]
+    start = 1_767_225_600 * 10**9  # 2026-01-01T00:00:00Z
+    fixed = SyntheticSource("corridor-glass-door", frames=2, start_ns=start, **SMALL)
+    assert fixed.frame_times() == [start, start + 33_333_333] == [frame.timestamp_ns for frame in fixed]
 
 
 def test_a_short_walk_still_arrives_at_the_door() -> None:
@@ -86,7 +99,7 @@ def test_corridor_walk_is_at_walking_pace_and_head_height() -> None:
 def test_glass_door_grows_as_the_walker_approaches() -> None:
     source = SyntheticSource("corridor-glass-door", frames=150, **SMALL)
     shares = [(source.frame(i).labels["transparent"] == GLASS_DOOR).mean() for i in (0, 50, 100, 149)]
-    assert all(a < b for a, b in zip(shares, shares[1:])), shares
+    assert all(a < b for a, b in itertools.pairwise(shares)), shares
     assert shares[0] > 0.02 and shares[-1] > 0.4
 
 
@@ -158,6 +171,8 @@ def test_every_class_of_both_heads_appears_somewhere() -> None:
     ({"scene": "moon-base"}, ["moon-base", "corridor-glass-door", "random"]),
     ({"frames": 0}, ["at least 1 frame"]),
     ({"glass_depth": "opaque"}, ["opaque", "through", "missing"]),
+    ({"start_ns": -1}, ["start time", "from 0 to 9000000000 s", "-1"]),
+    ({"start_ns": 1.5}, ["start time", "whole nanoseconds", "1.5"]),
 ])
 def test_bad_arguments_say_what_is_allowed(arguments: dict, words: list[str]) -> None:
     with pytest.raises(SourceError) as error:

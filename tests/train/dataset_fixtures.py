@@ -1,4 +1,4 @@
-"""Tiny datasets written in the real on-disk layouts of Trans10K-v2 and Stanford2D3D (SPEC.md), for the tests.
+"""Tiny datasets written in the real on-disk layouts of Trans10K-v2 and Stanford2D3D (docs/model.md), for the tests.
 
 Images are WIDTH x HEIGHT (32x24); every writer takes and returns plain numpy arrays so a test can work out
 the expected labels by hand. Arrays are RGB; the writers turn them into cv2's BGR order on disk.

@@ -20,7 +20,7 @@ def test_the_same_seed_gives_the_same_picture() -> None:
     other = ce.camera_effects(picture(), 1.0, np.random.default_rng(4))
     assert np.array_equal(first, again) and not np.array_equal(first, other)
     assert first.shape == (60, 80, 3) and first.dtype == np.float32
-    assert 0.0 <= first.min() and first.max() <= 1.0
+    assert first.min() >= 0.0 and first.max() <= 1.0
 
 
 def test_no_chance_leaves_the_picture_alone() -> None:

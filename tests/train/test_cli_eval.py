@@ -8,10 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+
 from cli_runner import assert_user_error, t4t_ar
 from dataset_fixtures import solid_rgb, write_png, write_rgb, write_stanford, write_trans10k
-from train_fixtures import CACHE_SPEC, write_config
-
 from t4t_ar.model import build_model, save_checkpoint
 from t4t_ar.model.weights import DEMO_LABEL, load_model
 from t4t_ar.sources.synthetic import SCENES
@@ -21,6 +20,7 @@ from t4t_ar.train.engine import train
 from t4t_ar.train.evaluate import evaluate, evaluate_by_group, summarise
 from t4t_ar.train.metrics import ConfusionMatrix
 from t4t_ar.train.synthetic_data import HELD_OUT_SEED, plan_views
+from train_fixtures import CACHE_SPEC, write_config
 
 GLASS_DOOR, WINDOW = 5, 4
 
@@ -125,7 +125,8 @@ def test_a_cache_and_the_same_views_rendered_now_score_alike(trained, synthetic_
     assert set(rendered) == set(from_cache)
     for head, scores in rendered.items():
         assert scores["per_class"] == pytest.approx(from_cache[head]["per_class"])
-        assert (scores["pixAcc"], scores["mIoU"]) == pytest.approx((from_cache[head]["pixAcc"], from_cache[head]["mIoU"]))
+        assert (scores["pixAcc"], scores["mIoU"]) == pytest.approx((from_cache[head]["pixAcc"],
+                                                                    from_cache[head]["mIoU"]))
 
 
 def test_synthetic_walks_rendered_on_the_fly(trained):
@@ -173,7 +174,7 @@ def test_without_weights_and_without_bundled_ones_both_ways_out_are_named(tmp_pa
     monkeypatch.setattr(weights, "DEMO_WEIGHTS", tmp_path / "none.pt")
     with pytest.raises(weights.NoWeightsError) as caught:
         weights.default_weights()
-    assert "--weights" in str(caught.value) and "t4t-ar train synthetic-demo" in str(caught.value)
+    assert "give a checkpoint" in str(caught.value) and "t4t-ar train synthetic-demo" in str(caught.value)
 
 
 def test_a_missing_weights_file(tmp_path):

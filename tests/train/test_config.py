@@ -5,8 +5,8 @@ from __future__ import annotations
 import subprocess
 
 import pytest
-from cli_runner import SCRIPT, assert_user_error
 
+from cli_runner import SCRIPT, assert_user_error
 from t4t_ar.train.config import ConfigError, bundled_configs, find_config, load_config
 from t4t_ar.train.synthetic_data import HELD_OUT_SEED
 
@@ -70,7 +70,8 @@ def test_a_path_and_overrides(tmp_path):
     (f'[[train]]\nkind = "synthetic"\nscenes = {{random = 1.0}}\nwalks = 10\nfirst_seed = {HELD_OUT_SEED - 5}\n',
      ["held out"]),
     ("variant = [", ["not valid TOML"]),
-    ('class_weighting = "heavy"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["class_weighting must be from-init or one of none"]),
+    ('class_weighting = "heavy"\n[[train]]\nkind = "trans10k"\nroot = "d"\n',
+     ["class_weighting must be from-init or one of none"]),
     ('precision = "fp8"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["precision must be one of fp32, bf16, auto"]),
     ('camera_effects = 2.0\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["camera_effects must be between 0 and 1"]),
     ('class_weighting = "from-init"\n[[train]]\nkind = "trans10k"\nroot = "d"\n', ["from-init needs an init"]),

@@ -8,9 +8,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from cli_runner import SCRIPT, assert_user_error
-from train_fixtures import CACHE_SPEC, write_config
 
+from cli_runner import SCRIPT, assert_user_error
 from t4t_ar.train.config import (
     MAX_CONFIG_BYTES,
     MAX_NAME_CHARS,
@@ -20,6 +19,7 @@ from t4t_ar.train.config import (
     load_config,
     run_folder,
 )
+from train_fixtures import CACHE_SPEC, write_config
 
 
 def _train(config: Path, cwd: Path, *args: str) -> subprocess.CompletedProcess:

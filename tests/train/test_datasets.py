@@ -1,4 +1,4 @@
-"""Training datasets in their real layouts (SPEC.md "Training and evaluation"), the synthetic cache, augmentation."""
+"""Training datasets in their real layouts (docs/model.md, "The training recipe"), the synthetic cache, augmentation."""
 
 from __future__ import annotations
 
@@ -557,7 +557,7 @@ def test_samples_normalise_with_imagenet_mean_and_std():
 
 
 def test_samples_resize_labels_by_nearest_neighbour():
-    rgb, labels = _asymmetric_sample()
+    rgb, _ = _asymmetric_sample()
     checker = np.where((np.arange(HEIGHT)[:, None] + np.arange(WIDTH)[None]) % 2 == 0, 3, 7).astype(np.uint8)
     checker[:, :4] = 0
     dataset = ListDataset([(rgb, {"transparent": checker})], ("transparent",))
@@ -573,7 +573,7 @@ def test_samples_resize_labels_by_nearest_neighbour():
 
 
 def test_samples_fill_heads_the_dataset_does_not_supervise():
-    image, targets = SegmentationSamples(_repeated(1), ("transparent", "general"), size=(16, 20))[0]
+    _, targets = SegmentationSamples(_repeated(1), ("transparent", "general"), size=(16, 20))[0]
     assert torch.equal(targets["general"], torch.full((16, 20), 255, dtype=torch.int64))
     assert set(targets["transparent"].unique().tolist()) <= {0, 1, 2, 3, 5, 7, 9, 11}
     _, only_general = SegmentationSamples(_repeated(1), ("general",), size=None)[0]
@@ -582,7 +582,7 @@ def test_samples_fill_heads_the_dataset_does_not_supervise():
 
 
 def test_samples_keep_native_label_size_without_resize_labels():
-    rgb, labels = _asymmetric_sample()
+    _, labels = _asymmetric_sample()
     samples = SegmentationSamples(_repeated(1), ("transparent", "general"), size=(16, 20), resize_labels=False)
     image, targets = samples[0]
     assert image.shape == (3, 16, 20)

@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-from cli_runner import SCRIPT, assert_user_error
-from train_fixtures import write_config
 
+from cli_runner import SCRIPT, assert_user_error, started
 from t4t_ar.model import build_model
 from t4t_ar.model.weights import input_size, load_model
 from t4t_ar.train.config import config_from_dict, load_config
@@ -29,6 +28,7 @@ from t4t_ar.train.engine import (
     segmentation_loss,
     train,
 )
+from train_fixtures import write_config
 
 TORCHRUN = Path(sys.executable).with_name("torchrun")
 
@@ -146,8 +146,7 @@ def test_ctrl_c_keeps_a_state_that_resumes_to_the_same_weights(tmp_path, synthet
     config_file = write_config(tmp_path / "resume.toml", synthetic_cache, iterations=8, val=[])
     whole = train(load_config(str(config_file)), tmp_path / "whole", progress=False)
     run = tmp_path / "interrupted"
-    process = subprocess.Popen([str(SCRIPT), "train", str(config_file), "-o", str(run)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = started(["train", str(config_file), "-o", str(run)])
     _wait_for_rows(run / "log.csv", 3, process)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)

@@ -15,8 +15,16 @@ from t4t_ar.model.weights import load_model
 from t4t_ar.sources.synthetic import SCENES
 from t4t_ar.train.datasets import RenderedSynthetic
 from t4t_ar.train.evaluate import evaluate, summarise
-from t4t_ar.train.held_out import (HELD_OUT_SETS, held_out_views, lineage_through, score_held_out,
-                                   score_held_out_sets, shortfalls, started_from, stored_held_out)
+from t4t_ar.train.held_out import (
+    HELD_OUT_SETS,
+    held_out_views,
+    lineage_through,
+    score_held_out,
+    score_held_out_sets,
+    shortfalls,
+    started_from,
+    stored_held_out,
+)
 from t4t_ar.train.synthetic_data import HELD_OUT_SEED
 
 SMALL = (64, 48)

@@ -1,4 +1,5 @@
-"""Pixel accuracy and mIoU from a confusion matrix accumulated over a split (SPEC.md), values worked out by hand."""
+"""Pixel accuracy and mIoU from a confusion matrix accumulated over a split (docs/model.md), values worked out by
+hand."""
 
 from __future__ import annotations
 

@@ -15,7 +15,9 @@ from viewer_process import viewer_process
 def _listening_addresses(port: int) -> set[str]:
     """The local addresses listening on `port`, from the kernel's own table (IPv4, hex as /proc writes them)."""
     found = set()
-    for line in open("/proc/net/tcp").read().splitlines()[1:]:
+    with open("/proc/net/tcp") as table:
+        lines = table.read().splitlines()[1:]
+    for line in lines:
         local, state = line.split()[1], line.split()[3]
         address, port_hex = local.split(":")
         if int(port_hex, 16) == port and state == "0A":  # 0A: LISTEN

@@ -7,8 +7,8 @@ import hashlib
 import pytest
 
 from t4t_ar.render.palette import BUNDLED_PALETTES, PALETTE_DIR, PaletteError, bundled_palettes, load_palette
-from t4t_ar.viewer.palette_panel import palette_files, readout_text, save_palette_as
 from t4t_ar.render.palette_check import FrameReadout
+from t4t_ar.viewer.palette_panel import palette_files, readout_text, save_palette_as
 
 
 def _digests():

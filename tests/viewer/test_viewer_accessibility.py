@@ -15,8 +15,8 @@ import pytest
 from browser import browser_page, find_chromium, open_folder, select_dropdown, set_checkbox, wait_until
 from conftest import Opened
 from t4t_ar.render.label_layout import boxes_overlap
-from t4t_ar.viewer.app import caption_rows, page_aspect
 from t4t_ar.viewer.event_labels import caption_band
+from t4t_ar.viewer.wearer_picture import caption_rows, page_aspect
 
 AXE = Path(__file__).parents[1] / "browser-tools" / "node_modules" / "axe-core" / "axe.min.js"
 WCAG_22_AA = ["wcag2a", "wcag2aa", "wcag21a", "wcag21aa", "wcag22a", "wcag22aa"]
@@ -168,8 +168,8 @@ def test_playback_and_palette_work_from_the_keyboard_alone(viewer):
         # H collapses the panel and brings it back; the view takes the room.
         width = page.evaluate("document.querySelector('canvas').getBoundingClientRect().width")
         page.keyboard.press("h")
-        wait_until(lambda: page.evaluate("document.querySelector('canvas').getBoundingClientRect().width") > width + 200,
-                   what="the panel collapsed by H")
+        wait_until(lambda: page.evaluate("document.querySelector('canvas').getBoundingClientRect().width")
+                   > width + 200, what="the panel collapsed by H")
         page.keyboard.press("h")
         wait_until(lambda: abs(page.evaluate("document.querySelector('canvas').getBoundingClientRect().width") - width)
                    < 2, what="the panel back after H")
@@ -255,7 +255,8 @@ def test_larger_text_has_44_px_targets_and_200_percent_zoom_keeps_everything_on_
         view = page.evaluate("document.querySelector('canvas').getBoundingClientRect().width")
         assert view >= 200, "the view must keep some room beside the panel"
         # The panel scrolls: its last control can be brought onto the page.
-        bottom = page.evaluate("""() => { const all = document.querySelectorAll("[data-dock-region] :is(button, input)");
+        bottom = page.evaluate(
+            """() => { const all = document.querySelectorAll("[data-dock-region] :is(button, input)");
             const last = [...all].filter((e) => e.getBoundingClientRect().width > 0).pop();
             last.scrollIntoView(); return last.getBoundingClientRect().bottom; }""")
         assert 0 < bottom <= page.evaluate("window.innerHeight")
@@ -278,7 +279,7 @@ def test_no_label_overlaps_another_or_lies_under_the_panel_on_any_frame(viewer):
         labels = viewer.viewer.event_labels
         most = (0, -1)
         for index in range(len(viewer.reader)):
-            viewer.draw(lambda: viewer.viewer.seek(index), index)
+            viewer.draw(lambda index=index: viewer.viewer.seek(index), index)
             placed = labels.placed.get(client.client_id, [])
             boxes = [label.box for label, _ in placed]
             width, height = int(client.camera.image_width), int(client.camera.image_height)
@@ -305,7 +306,7 @@ def test_no_label_overlaps_another_or_lies_under_the_panel_on_any_frame(viewer):
         set_checkbox(page, "Wearer view", True)
         wait_until(lambda: viewer.viewer.wearer.value, what="the wearer view")
         for index in range(len(viewer.reader)):
-            viewer.draw(lambda: viewer.viewer.seek(index), index)
+            viewer.draw(lambda index=index: viewer.viewer.seek(index), index)
             assert labels.placed.get(client.client_id, []) == []
             renderer = viewer.viewer.panel.renderer(viewer.viewer.display_model)
             boxes = renderer.last_label_boxes

@@ -8,12 +8,12 @@ import time
 import numpy as np
 
 from t4t_ar.classes import TRANS10K_CLASSES
+from t4t_ar.perception.fusion import MAP
 from t4t_ar.perception.guidance import SPEECH
 from t4t_ar.render.contrast import simulate_cvd_image
 from t4t_ar.render.overlay import OverlayRenderer
 from t4t_ar.render.palette import load_palette
 from t4t_ar.render.palette_check import class_contrast
-from t4t_ar.viewer.timeline import MAP_MAX_VOXELS
 
 MAGENTA = (255, 0, 255)
 GLASS_DOOR = TRANS10K_CLASSES.index("glass door")
@@ -30,7 +30,7 @@ def test_the_timeline_holds_every_pose_event_and_clip_of_the_run(run_recording, 
     for k in (0, 13, len(view.reader) - 1):
         np.testing.assert_allclose(timeline.pose(k), view.reader.frame(k).pose.world_from_camera, atol=1e-6)
     world = timeline.map_cloud()
-    assert 0 < len(world) <= MAP_MAX_VOXELS
+    assert 0 < len(world) <= MAP.max_voxels
     glass_door = OverlayRenderer(load_palette("high-contrast")).tables.names.index("glass door")
     assert (world.labels == glass_door).sum() > 50
 

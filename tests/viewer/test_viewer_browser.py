@@ -11,15 +11,24 @@ import numpy as np
 import pytest
 
 from browser import (
-    browser_page, chromium_screenshot, click_button, colour_share, find_chromium, open_folder,
-    screenshot_until, set_checkbox, set_rgb, set_text, wait_until,
+    browser_page,
+    chromium_screenshot,
+    click_button,
+    colour_share,
+    find_chromium,
+    open_folder,
+    screenshot_until,
+    set_checkbox,
+    set_rgb,
+    set_text,
+    wait_until,
 )
 from cli_runner import t4t_ar
-from t4t_ar.viewer.serving import open_recording, start_server
 from t4t_ar.record import RecordingReader
 from t4t_ar.render.palette import PALETTE_DIR, load_palette
-from t4t_ar.viewer.app import caption_rows, page_aspect
 from t4t_ar.viewer.frame_scene import wearer_picture
+from t4t_ar.viewer.serving import open_recording, start_server
+from t4t_ar.viewer.wearer_picture import caption_rows, page_aspect
 from viewer_process import LIVE, VIEWING, viewer_process
 
 pytestmark = pytest.mark.skipif(find_chromium() is None, reason="Debian's chromium is not installed "
@@ -61,22 +70,23 @@ def test_a_colour_changed_in_the_panel_is_seen_and_saved_as_a_new_palette(run_re
     palettes = tmp_path / "palettes"
     palettes.mkdir()
     bundled = (PALETTE_DIR / "high-contrast.toml").read_bytes()
-    with viewer_process("view", str(path), "--wearer", "--port", str(free_port), "--palettes", str(palettes)) as viewer:
-        with browser_page(viewer.url) as page:
-            screenshot_until(page, _shows(GLASS_DOOR, 0.02), timeout_s=30)
-            door = open_folder(page, "glass door")
-            set_rgb(door, "Colour", "#FF00FF")
-            screenshot_until(page, _shows(MAGENTA, 0.02), timeout_s=30)
-            saving = open_folder(page, "Save as")
-            set_text(saving, "Name", "high-contrast")
-            click_button(saving, "Save palette")
-            page.get_by_text("is a bundled palette, which is never overwritten", exact=False).first.wait_for()
-            set_text(saving, "Name", "for-anna")
-            set_text(saving, "For whom", "Anna: magenta glass doors")
-            click_button(saving, "Save palette")
-            saved = palettes / "for-anna.toml"
-            wait_until(saved.exists, timeout_s=15, what="for-anna.toml written")
-            page.get_by_text("Saved", exact=False).first.wait_for()
+    with (viewer_process("view", str(path), "--wearer", "--port", str(free_port),
+                         "--palettes", str(palettes)) as viewer,
+          browser_page(viewer.url) as page):
+        screenshot_until(page, _shows(GLASS_DOOR, 0.02), timeout_s=30)
+        door = open_folder(page, "glass door")
+        set_rgb(door, "Colour", "#FF00FF")
+        screenshot_until(page, _shows(MAGENTA, 0.02), timeout_s=30)
+        saving = open_folder(page, "Save as")
+        set_text(saving, "Name", "high-contrast")
+        click_button(saving, "Save palette")
+        page.get_by_text("is a bundled palette, which is never overwritten", exact=False).first.wait_for()
+        set_text(saving, "Name", "for-anna")
+        set_text(saving, "For whom", "Anna: magenta glass doors")
+        click_button(saving, "Save palette")
+        saved = palettes / "for-anna.toml"
+        wait_until(saved.exists, timeout_s=15, what="for-anna.toml written")
+        page.get_by_text("Saved", exact=False).first.wait_for()
     tuned = load_palette(saved)
     assert tuned.name == "for-anna" and tuned.description == "Anna: magenta glass doors"
     assert tuned.classes["glass door"].colour == MAGENTA

@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from t4t_ar.frames import CameraIntrinsics, Pose
+from t4t_ar.perception.fusion import PointCloud
 from t4t_ar.perception.guidance import FeedbackEvent
 from t4t_ar.perception.scene import GlassSurface
 from t4t_ar.render.contrast import optical_view, optical_view_image, simulate_cvd, simulate_cvd_image
-from t4t_ar.viewer.app import event_position, letterboxed, map_sample, world_up
 from t4t_ar.viewer.frame_scene import glass_mesh
-from t4t_ar.perception.fusion import PointCloud
+from t4t_ar.viewer.wearer_picture import letterboxed
+from t4t_ar.viewer.world_placement import event_position, map_sample, world_up
 
 CAMERA = CameraIntrinsics.realsense_d435(640, 480)
 
@@ -64,8 +65,8 @@ def test_the_wearer_picture_is_padded_to_the_browser_and_its_fov_keeps_the_pixel
     # A pixel's ray must land where the browser's camera (this FOV, centred, square pixels) puts it.
     focal = (height / 2) / math.tan(fov / 2)
     assert focal == pytest.approx(600.0, rel=0.01)
-    left = int(round(width / 2 - camera.cx))
-    top = int(round(height / 2 - camera.cy))
+    left = round(width / 2 - camera.cx)
+    top = round(height / 2 - camera.cy)
     assert (padded[top:top + 480, left:left + 640] == 200).all()
     assert padded.sum() == picture.sum()
 

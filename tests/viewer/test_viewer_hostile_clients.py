@@ -25,8 +25,8 @@ def _client(server: viser.ViserServer, port: int, image_size: tuple[int, int] = 
     client = connect(f"ws://127.0.0.1:{port}/", origin=f"http://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL],
                      open_timeout=10)
     camera = {"type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0), "position": (0.0, 0.0, -3.0), "fov": 1.0,
-              "near": 0.05, "far": 100.0, "image_height": image_size[1], "image_width": image_size[0], "look_at": (0.0, 0.0, 0.0),
-              "up_direction": (0.0, -1.0, 0.0)}
+              "near": 0.05, "far": 100.0, "image_height": image_size[1], "image_width": image_size[0],
+              "look_at": (0.0, 0.0, 0.0), "up_direction": (0.0, -1.0, 0.0)}
     client.send(msgspec.msgpack.encode(camera))
     assert _eventually(lambda: set(server.get_clients()) - known)
     return client
@@ -105,15 +105,15 @@ def test_one_viewer_run_saves_a_bounded_number_of_palettes(raw_recording, opened
     with _client(view.server, free_port) as client:
         for number in range(MAX_SAVES_PER_RUN + 5):
             _send(client, panel.save_name, f"clicked-{number}")
-            assert _eventually(lambda: panel.save_name.value == f"clicked-{number}")
+            assert _eventually(lambda number=number: panel.save_name.value == f"clicked-{number}")
             _send(client, panel.save_button, True)  # a click
         assert _eventually(lambda: "its limit" in panel.save_status.content, 30)
     assert len(list(tmp_path.glob("clicked-*.toml"))) == MAX_SAVES_PER_RUN
 
 
 def test_a_viewer_served_beyond_this_machine_offers_no_saving(raw_recording, free_port, tmp_path):
-    from t4t_ar.viewer.serving import open_recording, start_server
     from t4t_ar.record import RecordingReader
+    from t4t_ar.viewer.serving import open_recording, start_server
 
     server = start_server("127.0.0.1", free_port, token=None)
     try:

@@ -39,19 +39,18 @@ def _palette(folder):
 def test_markup_from_files_is_shown_as_text_and_never_runs(tmp_path, free_port):
     recording, palette = _recording(tmp_path), _palette(tmp_path)
     with viewer_process("view", str(recording), "--palette", str(palette), "--palettes", str(tmp_path),
-                        "--port", str(free_port)) as viewer:
-        with browser_page(viewer.url, settle_canvas=False) as page:
-            click_button(page, "frame ▶")  # to the frame whose image cannot be decoded
-            page.get_by_text("cannot be read", exact=False).first.wait_for()
-            text = page.locator("body").inner_text()
-            # Each field is on the page as its own characters...
-            assert NAME_MARKUP in text
-            assert "<script>parent.document.title='owned-by-format'</script>" in text
-            assert "<script>parent.document.title='owned-by-palette'</script>" in text
-            assert "**not bold**" in text and "[link](javascript:alert(1))" in text
-            # ...and none of it became an element or ran.
-            assert page.locator("iframe").count() == 0
-            assert page.locator("img[src='x']").count() == 0
-            assert page.locator("a[href^='javascript']").count() == 0
-            page.wait_for_timeout(500)
-            assert "owned" not in page.title()
+                        "--port", str(free_port)) as viewer, browser_page(viewer.url, settle_canvas=False) as page:
+        click_button(page, "frame ▶")  # to the frame whose image cannot be decoded
+        page.get_by_text("cannot be read", exact=False).first.wait_for()
+        text = page.locator("body").inner_text()
+        # Each field is on the page as its own characters...
+        assert NAME_MARKUP in text
+        assert "<script>parent.document.title='owned-by-format'</script>" in text
+        assert "<script>parent.document.title='owned-by-palette'</script>" in text
+        assert "**not bold**" in text and "[link](javascript:alert(1))" in text
+        # ...and none of it became an element or ran.
+        assert page.locator("iframe").count() == 0
+        assert page.locator("img[src='x']").count() == 0
+        assert page.locator("a[href^='javascript']").count() == 0
+        page.wait_for_timeout(500)
+        assert "owned" not in page.title()

@@ -11,7 +11,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from cli_runner import SCRIPT
+from cli_runner import started
 
 VIEWING = re.compile(r"at (http://\S+) \(Ctrl-C to stop\)")
 """The line `view` prints (and `run --view` once the run is done and playback begins)."""
@@ -22,7 +22,7 @@ class ViewerProcess:
     """A running viewer process: what it printed so far, `wait_for(pattern)`, and `stop()` (Ctrl-C)."""
 
     def __init__(self, args: list[str]) -> None:
-        self.process = subprocess.Popen([str(SCRIPT), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self.process = started(args, text=False)
         self.output = {"stdout": "", "stderr": ""}
         self._selector = selectors.DefaultSelector()
         self._selector.register(self.process.stdout, selectors.EVENT_READ, "stdout")

@@ -19,8 +19,9 @@ geometry; what lies behind glass shows only in colour and ("through") depth. Cho
   transparent thing (cup, bowl, bottle, jar or tank, box, eyeglass) and the freezer -> clutter. Kitchen
   counters are tables; ceiling light panels are ceiling. In generated buildings a glass railing is a low glass
   wall; a display cabinet's glass, posts and shelves are "shelf" (general: bookcase); a glass table top is "shelf"
-  (general: table); manifestation bands and dots take the class of the glass they are printed on. The outdoor backdrop is only ever seen through windows
-  and carries "wall" (with transparent background); a ray that hits nothing is wall / background.
+  (general: table); manifestation bands and dots take the class of the glass they are printed on. The outdoor
+  backdrop is only ever seen through windows and carries "wall" (with transparent background); a ray that hits
+  nothing is wall / background.
 
 Depth: camera-z metres, 0 = no measurement. Glass either passes through to the first opaque surface behind it
 ("through") or measures nothing ("missing") (`GLASS_DEPTH_MODES`). The sensor model adds noise of

@@ -4,6 +4,7 @@ and day, night or back-lit lighting with lamps of random colour and strength."""
 from __future__ import annotations
 
 import colorsys
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,8 +31,14 @@ def random_material(rng: np.random.Generator, surface: str, name: str) -> Materi
     colour = colorsys.hsv_to_rgb(rng.uniform(0, 1), saturation, value)
     specular = rng.uniform(0.0, 0.5) if surface in ("floor", "furniture") else rng.uniform(0.0, 0.15)
     plain = texture in ("painted", "plain")
-    return Material(name, texture, tuple(float(c) for c in colour), float(rng.uniform(0.3, 4.0)), float(specular),
+    return Material(name, texture, _rgb(colour), float(rng.uniform(0.3, 4.0)), float(specular),
                     float(rng.uniform(4, 60)), textured=not plain or rng.random() < 0.3)
+
+
+def _rgb(values: Iterable[float]) -> tuple[float, float, float]:
+    """Three numbers (a colour, numpy's or colorsys's) as a tuple of Python floats."""
+    r, g, b = (float(v) for v in values)
+    return r, g, b
 
 
 def finishes(rng: np.random.Generator, scene: Scene, prefix: str, count: int = 3) -> dict[str, list[str]]:
@@ -63,12 +70,12 @@ def random_lighting(rng: np.random.Generator, kind: str | None = None) -> Lighti
     colour = (1.0, float(1.0 - warmth * 0.4), float(1.0 - warmth))
     tint = rng.uniform(0.95, 1.05, 3)
     if kind == "day":
-        return Lighting(kind, tuple(float(a) for a in rng.uniform(0.26, 0.42) * tint), float(rng.uniform(0.8, 1.3)),
+        return Lighting(kind, _rgb(rng.uniform(0.26, 0.42) * tint), float(rng.uniform(0.8, 1.3)),
                         float(rng.uniform(0.6, 1.3)), colour)
     if kind == "night":
-        return Lighting(kind, tuple(float(a) for a in rng.uniform(0.08, 0.18) * tint), float(rng.uniform(0.03, 0.15)),
+        return Lighting(kind, _rgb(rng.uniform(0.08, 0.18) * tint), float(rng.uniform(0.03, 0.15)),
                         float(rng.uniform(1.1, 2.0)), colour)
-    return Lighting(kind, tuple(float(a) for a in rng.uniform(0.12, 0.22) * tint), float(rng.uniform(0.6, 1.3)),
+    return Lighting(kind, _rgb(rng.uniform(0.12, 0.22) * tint), float(rng.uniform(0.6, 1.3)),
                     float(rng.uniform(0.5, 0.9)), colour)
 
 

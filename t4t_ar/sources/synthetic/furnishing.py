@@ -113,7 +113,8 @@ def _glass_shelf(rng: np.random.Generator, x: float, y: float, yaw: float) -> li
     return found
 
 
-def _floor_items(rng: np.random.Generator, height: float, finish: Finishes) -> list[tuple[float, Callable[[float, float], list[Part]]]]:
+def _floor_items(rng: np.random.Generator, height: float,
+                 finish: Finishes) -> list[tuple[float, Callable[[float, float], list[Part]]]]:
     return [
         (0.35, lambda x, y: ob.plant((x, y), rng, rng.uniform(0.7, 1.6))),
         (0.4, lambda x, y: ob.cartons((x, y), rng, rng.uniform(0, np.pi))),
@@ -131,8 +132,8 @@ def furnish(rng: np.random.Generator, plan: Floorplan, height: float, finish: Fi
     items = _wall_items(rng, height, finish, glass)
     for index in rng.permutation(len(items)):
         width, depth, build = items[index]
-        if rng.random() < 0.6 * amount and (spot := against_wall(rng, plan, width, depth)) is not None:
-            found += build(spot[0] + ox, spot[1] + oy, spot[2])
+        if rng.random() < 0.6 * amount and (wall_spot := against_wall(rng, plan, width, depth)) is not None:
+            found += build(wall_spot[0] + ox, wall_spot[1] + oy, wall_spot[2])
     for _ in range(int(rng.integers(1, 3))):
         if (spot := beside_path(rng, plan, 0.75)) is not None:
             found += _table(rng, spot[0] + ox, spot[1] + oy, float(rng.uniform(-0.4, 0.4)), finish, glass)

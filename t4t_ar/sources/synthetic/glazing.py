@@ -8,6 +8,7 @@ its transparent class, manifestation bands and dots included (they are printed o
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -90,15 +91,15 @@ def glazed_wall(start: Sequence[float], end: Sequence[float], height: float, rng
 
     With `bottom` > 0 it stands on an opaque upstand (a shopfront's stall riser); as a railing, give a low height.
     """
-    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    spans, yaw = wall_spans(start, end, gaps)
+    start_xy, end_xy = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    spans, yaw = wall_spans(start_xy, end_xy, gaps)
     glass, metal, film, riser = [], [], [], []
     for a, b in spans:
         if b - a < 0.05:
             continue
-        count = max(1, int(round((b - a) / panel)))
+        count = max(1, round(float((b - a) / panel)))
         edges = np.linspace(a, b, count + 1)
-        for e0, e1 in zip(edges, edges[1:]):
+        for e0, e1 in itertools.pairwise(edges):
             glass.append(pane(e1 - e0 - 0.02, height - bottom - 0.08, ((e0 + e1) / 2, 0, (height + bottom) / 2)))
             film += [m.moved(((e0 + e1) / 2, 0, 0)) for m in manifestation(e1 - e0 - 0.1, marks, rng)
                      if height > 1.7]
@@ -107,7 +108,7 @@ def glazed_wall(start: Sequence[float], end: Sequence[float], height: float, rng
         metal += [box((b - a, 0.07, 0.05), ((a + b) / 2, 0, z)) for z in (bottom + 0.025, height - 0.025)]
         if bottom > 0:
             riser.append(box((b - a, 0.12, bottom), ((a + b) / 2, 0, bottom / 2)))
-    origin = (start[0], start[1], 0.0)
+    origin = (start_xy[0], start_xy[1], 0.0)
 
     def placed(meshes: list[Mesh]) -> list[Mesh]:
         return [m.placed(origin, yaw) for m in meshes]
@@ -132,8 +133,8 @@ def display_cabinet(position: Position, rng: np.random.Generator, yaw: float = 0
     posts = [box((0.03, 0.03, height - 0.35), (sx * (width / 2 - 0.015), sy * (depth / 2 - 0.015), (height + 0.25) / 2))
              for sx in (-1, 1) for sy in (-1, 1)]
     front = pane(width - 0.04, height - 0.36, (0, depth / 2, (height + 0.25) / 2))
-    sides = [pane(depth - 0.04, height - 0.36, (0, 0, 0)).turned(np.pi / 2).moved((sx * width / 2, 0, (height + 0.25) / 2))
-             for sx in (-1, 1)]
+    sides = [pane(depth - 0.04, height - 0.36, (0, 0, 0)).turned(np.pi / 2)
+             .moved((sx * width / 2, 0, (height + 0.25) / 2)) for sx in (-1, 1)]
     shelves = [pane(width - 0.05, depth - 0.05, (0, 0, z), horizontal=True)
                for z in np.linspace(0.3 + (height - 0.35) / 3, height - 0.05 - (height - 0.35) / 3, 2)]
     items = []

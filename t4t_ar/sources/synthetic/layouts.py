@@ -31,7 +31,7 @@ def corridor_glass_door(rng: np.random.Generator) -> Scene:
         scene.add(ob.beam((-half, y), (half, y), height))
         for side in (-1, 1):
             scene.add(ob.column((side * (half - 0.1), y), height, 0.3))
-    for i, y in enumerate(np.arange(0.8, end - 1.0, 2.0)):
+    for y in np.arange(0.8, end - 1.0, 2.0):
         scene.add(ob.ceiling_light((0.0, y + 0.4), height, (0.3, 1.0)))
     for side, y in ((-1, 3.0 + rng.uniform(-0.3, 0.3)), (1, 6.0 + rng.uniform(-0.3, 0.3))):
         scene.add(ob.wooden_door((side * (half - 0.02), y), np.pi / 2, 0.9, 2.1))

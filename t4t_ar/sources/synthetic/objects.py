@@ -6,6 +6,7 @@ and moves it to `position`.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -163,19 +164,19 @@ def wall_spans(start: np.ndarray, end: np.ndarray, gaps: Sequence[tuple[float, f
 def glass_wall(start: Sequence[float], end: Sequence[float], height: float, gaps: Sequence[tuple[float, float]] = (),
                panel: float = 1.5) -> list[Part]:
     """A glass partition from `start` to `end` (floor x, y) with thin posts; `gaps` are (offset, width) left open."""
-    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    spans, yaw = wall_spans(start, end, gaps)
+    start_xy, end_xy = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    spans, yaw = wall_spans(start_xy, end_xy, gaps)
     glass, metal = [], []
     for a, b in spans:
         if b - a < 0.05:
             continue
-        count = max(1, int(round((b - a) / panel)))
+        count = max(1, round(float((b - a) / panel)))
         edges = np.linspace(a, b, count + 1)
         glass += [pane(e1 - e0 - 0.02, height - 0.08, ((e0 + e1) / 2, 0, height / 2))
-                  for e0, e1 in zip(edges, edges[1:])]
+                  for e0, e1 in itertools.pairwise(edges)]
         metal += [box((0.04, 0.05, height), (e, 0, height / 2)) for e in edges]
         metal += [box((b - a, 0.06, 0.05), ((a + b) / 2, 0, z)) for z in (0.025, height - 0.025)]
-    origin = (start[0], start[1], 0.0)
+    origin = (start_xy[0], start_xy[1], 0.0)
     return (parts([m.placed(origin, yaw) for m in glass], "clear glass", "window", "glass wall", thin=True)
             + parts([m.placed(origin, yaw) for m in metal], "steel", "window", "glass wall"))
 

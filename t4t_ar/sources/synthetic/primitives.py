@@ -6,6 +6,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 @dataclass(frozen=True)
@@ -15,7 +16,7 @@ class Mesh:
     vertices: np.ndarray
     triangles: np.ndarray
 
-    def moved(self, offset: Sequence[float]) -> Mesh:
+    def moved(self, offset: ArrayLike) -> Mesh:
         """The mesh translated by `offset`."""
         return Mesh((self.vertices + np.asarray(offset, dtype=np.float32)).astype(np.float32), self.triangles)
 
@@ -31,7 +32,7 @@ class Mesh:
         rotation = np.array([[1, 0, 0], [0, c, -s], [0, s, c]], dtype=np.float32)
         return Mesh((self.vertices @ rotation.T).astype(np.float32), self.triangles)
 
-    def placed(self, position: Sequence[float], yaw: float = 0.0) -> Mesh:
+    def placed(self, position: ArrayLike, yaw: float = 0.0) -> Mesh:
         """The mesh turned by `yaw` and then moved to `position`."""
         return self.turned(yaw).moved(position)
 
@@ -43,7 +44,7 @@ _BOX_TRIANGLES = np.array([
 ], dtype=np.int32)
 
 
-def box(size: Sequence[float], center: Sequence[float] = (0.0, 0.0, 0.0)) -> Mesh:
+def box(size: ArrayLike, center: ArrayLike = (0.0, 0.0, 0.0)) -> Mesh:
     """An axis-aligned box of `size` (x, y, z) around `center`."""
     vertices = _BOX_CORNERS * np.asarray(size, dtype=np.float32) + np.asarray(center, dtype=np.float32)
     return Mesh(vertices.astype(np.float32), _BOX_TRIANGLES)
@@ -52,6 +53,7 @@ def box(size: Sequence[float], center: Sequence[float] = (0.0, 0.0, 0.0)) -> Mes
 def pane(width: float, height: float, center: Sequence[float] = (0.0, 0.0, 0.0), horizontal: bool = False) -> Mesh:
     """A flat rectangle of zero thickness, upright in the x-z plane (or lying in the x-y plane), around `center`."""
     w, h = width / 2, height / 2
+    corners: list[tuple[float, float, float]]
     if horizontal:
         corners = [(-w, -h, 0), (w, -h, 0), (w, h, 0), (-w, h, 0)]
     else:
@@ -96,8 +98,8 @@ def torus(major: float, minor: float, segments: int = 24, sides: int = 8) -> Mes
 
 def beam_between(start: Sequence[float], end: Sequence[float], width: float, height: float) -> Mesh:
     """A horizontal box of the given cross-section from `start` to `end` (x, y, z centre-line)."""
-    start, end = np.asarray(start, dtype=np.float32), np.asarray(end, dtype=np.float32)
-    delta = end - start
+    a, b = np.asarray(start, dtype=np.float32), np.asarray(end, dtype=np.float32)
+    delta = b - a
     length = float(np.hypot(delta[0], delta[1]))
     yaw = float(np.arctan2(delta[1], delta[0]))
-    return box((length, width, height)).placed((start + end) / 2, yaw)
+    return box((length, width, height)).placed((a + b) / 2, yaw)

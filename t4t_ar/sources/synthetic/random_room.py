@@ -88,7 +88,8 @@ def _goal_wall(rng: np.random.Generator, goal: str, main: _Room, goal_x: float, 
                 [door])
     if goal in ("glass wall", "shopfront"):
         shop = goal == "shopfront"
-        wall = glazing.glazed_wall((0.0, depth), (width, depth), height if shop or rng.random() < 0.5 else door_height + 0.3,
+        wall = glazing.glazed_wall((0.0, depth), (width, depth),
+                                   height if shop or rng.random() < 0.5 else door_height + 0.3,
                                    rng, gaps=[(goal_x - door_width / 2, door_width)],
                                    mullions=bool(rng.random() < 0.6), marks=str(rng.choice(glazing.MANIFESTATIONS)),
                                    panel=float(rng.uniform(0.9, 2.2)),
@@ -99,7 +100,8 @@ def _goal_wall(rng: np.random.Generator, goal: str, main: _Room, goal_x: float, 
                                                str(rng.choice(glazing.MANIFESTATIONS)))
         return wall + door_parts, [Opening(width / 2, width, 0.0, height)]
     if goal == "plain door":
-        return ob.wooden_door((goal_x, depth), 0.0, door_width if door_width < 1.3 else 0.9, min(door_height, 2.1)), [door]
+        return ob.wooden_door((goal_x, depth), 0.0, door_width if door_width < 1.3 else 0.9,
+                              min(door_height, 2.1)), [door]
     if goal == "doorway":
         return [], [door]
     return [], []
@@ -146,7 +148,8 @@ def _side_space(rng: np.random.Generator, main: _Room, side: str, kind: str, flo
     main.parts += room(x0, y0, x1, y1, main.height, material_floor, material_walls, omit=omit)
     if kind == "glass wall":
         main.parts += glazing.glazed_wall((x, y0), (x, y1), main.height, rng, mullions=bool(rng.random() < 0.6),
-                                          marks=str(rng.choice(glazing.MANIFESTATIONS)), panel=float(rng.uniform(1.0, 2.0)))
+                                          marks=str(rng.choice(glazing.MANIFESTATIONS)),
+                                          panel=float(rng.uniform(1.0, 2.0)))
         side_plan = Floorplan(x1 - x0, span, np.array([[-5.0, -5.0], [-5.0, -4.0]]))
         side_plan.blocked.add("east" if side == "west" else "west")
         main.parts += furnish(rng, side_plan, main.height, finish, True, (x0, y0), amount=0.4)
@@ -166,7 +169,8 @@ def _railing(rng: np.random.Generator, main: _Room) -> None:
 
 
 def _back_room(rng: np.random.Generator, main: _Room, goal_openings: list[Opening], path: np.ndarray,
-               floor: str, walls: str, finish: Finishes, glass: bool, dark: bool) -> tuple[list[Part], tuple[float, float, float]]:
+               floor: str, walls: str, finish: Finishes, glass: bool,
+               dark: bool) -> tuple[list[Part], tuple[float, float, float]]:
     """The room beyond the goal wall (wider than the main space, so their walls meet); returns its lamp position."""
     depth = float(rng.uniform(3.5, 6.0))
     x0, x1 = -float(rng.uniform(0.0, 2.0)), main.width + float(rng.uniform(0.0, 2.0))
@@ -195,7 +199,8 @@ def _cross_wall(rng: np.random.Generator, main: _Room, glass: bool) -> tuple[flo
     gap = float(rng.uniform(0.9, 1.6))
     if glass and rng.random() < 0.5:
         main.parts += glazing.glazed_wall((0.0, y), (main.width, y), main.height, rng, gaps=[(gap_x - gap / 2, gap)],
-                                          mullions=bool(rng.random() < 0.5), marks=str(rng.choice(glazing.MANIFESTATIONS)))
+                                          mullions=bool(rng.random() < 0.5),
+                                          marks=str(rng.choice(glazing.MANIFESTATIONS)))
     else:
         main.parts += wall((0.0, y), (main.width, y), main.height, str(rng.choice(CATALOGUE_WALLS)),
                            [Opening(gap_x, gap, 0.0, float(rng.uniform(2.05, 2.4)))])

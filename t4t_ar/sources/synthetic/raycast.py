@@ -12,6 +12,7 @@ from t4t_ar.sources.synthetic.primitives import Mesh
 from t4t_ar.sources.synthetic.scene import Part, Scene, general_id
 from t4t_ar.sources.synthetic.textures import texel_table
 
+
 @dataclass
 class Hits:
     """What N rays hit: distance along each ray, part index (the miss row when nothing) and unit normals (3, N).
@@ -43,6 +44,11 @@ def _vertex_normals(mesh: Mesh) -> np.ndarray:
     return normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
 
 
+def _tensor(array: np.ndarray) -> o3d.core.Tensor:
+    """A copy of `array` as an open3d tensor."""
+    return o3d.core.Tensor(array)  # type: ignore[call-overload]  # open3d's stubs lack dtype's and device's defaults
+
+
 class _Geometry:
     """One open3d ray-casting scene holding some parts' meshes merged, and the part of each of its triangles."""
 
@@ -53,7 +59,7 @@ class _Geometry:
             offsets = np.cumsum([0] + [len(m.vertices) for m in meshes[:-1]])
             vertices = np.concatenate([m.vertices for m in meshes]).astype(np.float32)
             triangles = np.concatenate([m.triangles + o for m, o in zip(meshes, offsets)]).astype(np.uint32)
-            self.scene.add_triangles(o3d.core.Tensor(vertices), o3d.core.Tensor(triangles))
+            self.scene.add_triangles(_tensor(vertices), _tensor(triangles))
         counts = [len(m.triangles) for m in meshes]
         self.triangle_part = np.append(np.repeat(np.array(part_ids, np.int64), counts), miss)
         self.first_triangle = np.cumsum([0] + counts[:-1]) if meshes else np.zeros(0, np.int64)
@@ -131,7 +137,7 @@ class CompiledScene:
 
     def _commit(self) -> None:
         """Builds every acceleration structure now, so threads casting later only read them."""
-        ray = o3d.core.Tensor(np.array([[0, 0, 0, 0, 0, 1]], np.float32))
+        ray = _tensor(np.array([[0, 0, 0, 0, 0, 1]], np.float32))
         for geometry in self._geometry.values():
             geometry.scene.cast_rays(ray)
             geometry.scene.test_occlusions(ray)

@@ -113,8 +113,8 @@ class Renderer:
         grid[::2, ::2] = True
         self.grid = grid.ravel()
         self.half_size = grid[::2, ::2].shape
-        self.lights = [(np.array(l.position, np.float32)[:, None], np.array(l.colour, np.float32)[:, None] * l.strength)
-                       for l in scene.lights]
+        self.lights = [(np.array(light.position, np.float32)[:, None],
+                        np.array(light.colour, np.float32)[:, None] * light.strength) for light in scene.lights]
         ambient = np.array(scene.ambient, np.float32)[:, None]
         self.ambient_up, self.ambient_down = ambient * 1.15, ambient * 0.7
         self.daylight = np.float32(scene.daylight)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,9 +26,9 @@ class Opening:
 def wall(start: Sequence[float], end: Sequence[float], height: float, material: str = "painted wall",
          openings: Sequence[Opening] = ()) -> list[Part]:
     """A straight wall between two floor points (x, y), with rectangular openings cut out."""
-    start, end = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    length = float(np.linalg.norm(end - start))
-    yaw = float(np.arctan2(end[1] - start[1], end[0] - start[0]))
+    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    length = float(np.linalg.norm(b - a))
+    yaw = float(np.arctan2(b[1] - a[1], b[0] - a[0]))
     t = WALL_THICKNESS
     pieces, cursor = [], -t / 2
     for hole in sorted(openings, key=lambda o: o.offset):
@@ -38,13 +38,13 @@ def wall(start: Sequence[float], end: Sequence[float], height: float, material: 
         pieces.append((left, right, hole.top, height))
         cursor = right
     pieces.append((cursor, length + t / 2, 0.0, height))
-    meshes = [box((a1 - a0, t, z1 - z0), ((a0 + a1) / 2, 0, (z0 + z1) / 2)).placed((*start, 0.0), yaw)
+    meshes = [box((a1 - a0, t, z1 - z0), ((a0 + a1) / 2, 0, (z0 + z1) / 2)).placed((*a, 0.0), yaw)
               for a0, a1, z0, z1 in pieces if a1 - a0 > 1e-3 and z1 - z0 > 1e-3]
     return parts(meshes, material, "wall")
 
 
 def room(x0: float, y0: float, x1: float, y1: float, height: float, floor: str, walls: str = "painted wall",
-         ceiling: str = "ceiling", openings: dict[str, Sequence[Opening]] | None = None,
+         ceiling: str = "ceiling", openings: Mapping[str, Sequence[Opening]] | None = None,
          omit: Sequence[str] = ()) -> list[Part]:
     """A box room; `openings` keys "south" (y0), "north" (y1), "west" (x0), "east" (x1) list wall holes.
 

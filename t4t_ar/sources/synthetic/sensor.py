@@ -58,7 +58,8 @@ def _edge_holes(depth: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     reach = max(1, depth.shape[1] // 320)
     widened = cv2.dilate(edges, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)).astype(bool)
     # Stereo drops out unevenly along edges: keep a ragged share of the band.
-    return widened & _blobs(*depth.shape, rng, 0.45, cell_scale=0.25)
+    height, width = depth.shape
+    return widened & _blobs(height, width, rng, 0.45, cell_scale=0.25)
 
 
 def _blobs(height: int, width: int, rng: np.random.Generator, threshold: float, cell_scale: float = 1.0) -> np.ndarray:

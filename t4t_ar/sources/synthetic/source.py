@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from t4t_ar.frames import CameraIntrinsics, Pose, RGBDFrame
-from t4t_ar.sources.base import FrameSource, SourceError
+from t4t_ar.sources.base import FrameSource, SourceError, start_time_ns
 from t4t_ar.sources.synthetic.layouts import BUILDERS, VARIANTS
 from t4t_ar.sources.synthetic.raycast import CompiledScene
 from t4t_ar.sources.synthetic.render import Render, Renderer
@@ -49,12 +49,13 @@ class SyntheticSource(FrameSource):
     `sensor=False` gives ideal images: depth without noise or holes (glass still follows `glass_depth`)
     and colour without sensor noise; `render(index)` gives the noise-free render with both depths (first
     surface and behind glass) and the glass mask. `look_around_deg` turns the walker's head left and right by up
-    to that many degrees (trajectory.look_around), for a walk that turns faster than its path.
+    to that many degrees (trajectory.look_around), for a walk that turns faster than its path. The first frame
+    comes at `start_ns` (Unix ns; default: now, as a camera's would), the others `fps` a second after it.
     """
 
     def __init__(self, scene: str = "corridor-glass-door", frames: int = 90, seed: int = 0,
                  glass_depth: str = "through", width: int = 640, height: int = 480, fps: float = 30.0,
-                 sensor: bool = True, look_around_deg: float = 0.0) -> None:
+                 sensor: bool = True, look_around_deg: float = 0.0, start_ns: int | None = None) -> None:
         if scene not in _ALL_BUILDERS:
             raise SourceError(f"unknown synthetic scene {scene!r}; choose one of {', '.join(SCENES + SCENE_VARIANTS)}")
         if glass_depth not in GLASS_DEPTH_MODES:
@@ -72,6 +73,7 @@ class SyntheticSource(FrameSource):
         if not (isinstance(look_around_deg, (int, float)) and 0 <= look_around_deg <= 90):
             raise SourceError(f"looking around takes 0 to 90 degrees, got {look_around_deg!r}")
         self.scene_name, self.frames, self.seed = scene, frames, int(seed)
+        self.start_ns = start_time_ns(start_ns)
         self.glass_depth, self.fps, self.sensor = glass_depth, rate, sensor
         self.intrinsics = CameraIntrinsics.realsense_d435(width, height)
         layout_rng = _generator(self.seed, zlib.crc32(scene.encode()))
@@ -108,7 +110,7 @@ class SyntheticSource(FrameSource):
         return [self._timestamp(index) for index in range(self.frames)]
 
     def _timestamp(self, index: int) -> int:
-        return round(index * 1e9 / self.fps)
+        return self.start_ns + round(index * 1e9 / self.fps)
 
     def _make_frame(self, index: int) -> RGBDFrame:
         view = self.render(index)

@@ -91,7 +91,7 @@ def metal(rng: np.random.Generator, colour: np.ndarray) -> np.ndarray:
 
 def books(rng: np.random.Generator, colour: np.ndarray) -> np.ndarray:
     """Rows of book spines in assorted colours, with dark shelf gaps."""
-    rows, cols = _grid_coords()
+    rows, _ = _grid_coords()
     image = np.empty((SIZE, SIZE, 3))
     for shelf in range(4):
         edges = np.cumsum(rng.integers(5, 16, 40))
