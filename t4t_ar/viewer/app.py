@@ -520,6 +520,8 @@ class Viewer:
     def _camera_moved(self, camera: viser.CameraHandle) -> None:
         """While the wearer view is on, a camera the user moved snaps back onto the head pose, and a browser whose
         window changed shape gets the picture padded anew."""
+        if self._stop.is_set():  # viser keeps a closed viewer's callbacks (run --view replaces its live viewer)
+            return
         wanted = self._camera_set.get(camera.client.client_id)
         if not self.wearer.value:
             self.event_labels.camera_moved(camera.client)
@@ -569,6 +571,8 @@ class Viewer:
         self.event_labels.forget(client.client_id)
 
     def _connected(self, client: viser.ClientHandle) -> None:
+        if self._stop.is_set():
+            return
         client.camera.on_update(self._camera_moved)
         if not self.wearer.value:
             self._third_person(client)
