@@ -50,20 +50,17 @@ def serve_page(args: argparse.Namespace) -> ServedPage:
     """The viewer server asked for by --host, --port, --no-token and --allow-save, with its warnings printed."""
     from t4t_ar.render.palette import user_palette_dir
     from t4t_ar.viewer.access import is_loopback, new_token
-    from t4t_ar.viewer.serving import check_bindable, page_url, start_server
+    from t4t_ar.viewer.serving import page_url, start_server
 
     loopback = is_loopback(args.host)
     if args.no_token and not loopback:
         raise UserError(f"--no-token: only for a viewer on this machine (--host {LOOPBACK}), not on {args.host}")
     can_save = loopback or args.allow_save
-    if not 0 <= args.port <= 65535:
-        raise UserError(f"--port {args.port}: a port is 0 to 65535")
-    try:
-        check_bindable(args.host)
-    except ServingError as error:
-        raise UserError(f"--host {error}") from None
     token = None if args.no_token else new_token()
-    server = start_server(args.host, args.port, token)
+    try:
+        server = start_server(args.host, args.port, token)
+    except ServingError as error:  # the command line names its option: "--port 70000: ..."
+        raise UserError(f"--{error}" if error.option else str(error)) from None
     if not loopback:
         palettes = terminal_safe(args.palettes or user_palette_dir())
         visitors = (f"visitors can save palette files into {palettes}" if can_save else

@@ -28,7 +28,12 @@ DEFAULT_PORT = 8080
 
 
 class ServingError(UserError):
-    """The viewer cannot serve where it was asked to."""
+    """The viewer cannot serve where it was asked to; `option` names the setting at fault ("host", "port"), with
+    which the message begins."""
+
+    def __init__(self, message: str, option: str | None = None) -> None:
+        super().__init__(message)
+        self.option = option
 
 
 @dataclass(frozen=True)
@@ -83,8 +88,8 @@ def start_server(host: str, port: int, token: str | None) -> viser.ViserServer:
     from t4t_ar.viewer.access import PageAccess, guarded_websockets
 
     if not 0 <= port <= 65535:
-        raise ServingError(f"port {port}: a port is 0 to 65535")
-    check_bindable(host)
+        raise ServingError(f"port {port}: a port is 0 to 65535", "port")
+    _check_bindable(host)
     logging.getLogger("websockets").setLevel(logging.CRITICAL)
     try:
         with contextlib.redirect_stdout(io.StringIO()), guarded_websockets(PageAccess(host, token)):
@@ -95,7 +100,7 @@ def start_server(host: str, port: int, token: str | None) -> viser.ViserServer:
     return server
 
 
-def check_bindable(host: str) -> None:
+def _check_bindable(host: str) -> None:
     """ServingError when `host` is no address of this machine (viser would try 1000 ports and wait forever)."""
     try:
         family, kind, proto, _, address = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM)[0]
@@ -103,8 +108,8 @@ def check_bindable(host: str) -> None:
             probe.bind(address)
     except OSError as error:
         reason = error.strerror or str(error)
-        raise ServingError(f"{terminal_safe(host)}: cannot serve there ({reason}); give an address of this "
-                        f"machine, e.g. {LOOPBACK} or 0.0.0.0") from None
+        raise ServingError(f"host {terminal_safe(host)}: cannot serve there ({reason}); give an address of this "
+                           f"machine, e.g. {LOOPBACK} or 0.0.0.0", "host") from None
 
 
 def page_url(server: viser.ViserServer, token: str | None) -> str:
