@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import viser
 import viser.transforms as vtf
+from viser._messages import GuiSliderMark
 
 from t4t_ar.perception.guidance import FeedbackEvent
 from t4t_ar.perception.speech import AudioClip, wav_bytes
@@ -303,9 +304,9 @@ class Viewer:
         options = self._event_options()
         if options and tuple(self.events.handle.options) != options:
             self.events.handle.options = options
-            # FIXME: viser 1.1's slider has no public `marks` (only the private props field `_marks`), so this sets a
-            # plain attribute and the page's slider never shows the marks; mypy found it, left as it was.
-            self.slider.handle.marks = tuple(frame + 1 for frame, _ in self.timeline.events())  # type: ignore[attr-defined]
+            # viser 1.1 sets a slider's marks only when it is made; its props field `_marks` sends them later too.
+            self.slider.handle._marks = tuple(GuiSliderMark(frame + 1, None) for frame in
+                                              sorted({frame for frame, _ in self.timeline.events()}))
 
     def _jump_to_event(self) -> None:
         for frame, event in self.timeline.events():

@@ -33,6 +33,9 @@ def test_the_timeline_holds_every_pose_event_and_clip_of_the_run(run_recording, 
     assert 0 < len(world) <= MAP.max_voxels
     glass_door = OverlayRenderer(load_palette("high-contrast")).tables.names.index("glass door")
     assert (world.labels == glass_door).sum() > 50
+    event_numbers = sorted({frame + 1 for frame, _ in timeline.events()})  # the slider counts frames from 1
+    view.draw(lambda: view.viewer.seek(1), index=1)
+    assert [mark.value for mark in view.viewer.slider.handle._marks] == event_numbers and event_numbers
 
 
 def test_a_raw_recording_is_mapped_from_its_depth(raw_recording, opened):
